@@ -1,0 +1,138 @@
+<!--
+  pushlab biped: a 12-DoF humanoid lower body with a heavy rigid trunk, built from primitives.
+  Per leg: hip yaw (z), hip roll (x), hip pitch (y), knee (y), ankle pitch (y), ankle roll (x).
+  The three hip axes meet at the hip point and the two ankle axes at the ankle point, so the
+  leg is the paper's two-link manipulator (thigh = shank = 0.30 m) and has closed-form IK.
+  Frames: x forward, y left, z up. All leg joint angles are zero with the legs straight.
+  Joints are driven by position servos whose stiffness (kp) and damping (kv) the controller sets
+  per joint at run time, plus a feed-forward torque motor; `actuatorfrcrange` clamps their sum
+  to the joint's torque limit.
+  Collision classes: contype/conaffinity 1 = floor and soles; 2 = trunk and the pushing ball.
+-->
+<mujoco model="pushlab_biped">
+  <compiler angle="degree" autolimits="true"/>
+  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
+
+  <default>
+    <joint armature="0.05" damping="0.5" frictionloss="0.0"/>
+    <geom contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1"/>
+    <position kp="400" kv="10" inheritrange="0"/>
+    <default class="sole">
+      <geom contype="1" conaffinity="1" friction="1.0 0.02 0.001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.2 0.2 0.25 1"/>
+    </default>
+    <default class="hittable">
+      <geom contype="2" conaffinity="2"/>
+    </default>
+  </default>
+
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.85 0.85 0.85" rgb2="0.75 0.75 0.75" width="512" height="512"/>
+    <material name="grid" texture="grid" texrepeat="8 8"/>
+  </asset>
+
+  <worldbody>
+    <light pos="0 0 3" dir="0 0 -1" directional="true"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1" friction="1.0 0.02 0.001"/>
+
+    <body name="trunk" pos="0 0 0.62">
+      <freejoint name="root"/>
+      <site name="imu" pos="0 0 0.03" size="0.01"/>
+      <geom name="pelvis" class="hittable" type="box" pos="0 0 0.03" size="0.08 0.11 0.05" mass="6" rgba="0.3 0.45 0.7 1"/>
+      <geom name="torso" class="hittable" type="box" pos="0 0 0.25" size="0.08 0.12 0.17" mass="14" rgba="0.3 0.45 0.7 1"/>
+      <geom name="head" class="hittable" type="sphere" pos="0 0 0.50" size="0.07" mass="2" rgba="0.85 0.85 0.9 1"/>
+
+      <body name="left_hip_yaw_link" pos="0 0.09 0">
+        <joint name="left_hip_yaw" axis="0 0 1" range="-30 30" actuatorfrcrange="-40 40"/>
+        <inertial pos="0 0 0" mass="0.3" diaginertia="0.0004 0.0004 0.0004"/>
+        <body name="left_hip_roll_link">
+          <joint name="left_hip_roll" axis="1 0 0" range="-25 35" actuatorfrcrange="-80 80"/>
+          <inertial pos="0 0 0" mass="0.3" diaginertia="0.0004 0.0004 0.0004"/>
+          <body name="left_thigh">
+            <joint name="left_hip_pitch" axis="0 1 0" range="-110 35" actuatorfrcrange="-80 80"/>
+            <geom name="left_thigh" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.045" mass="2.0"/>
+            <body name="left_shank" pos="0 0 -0.30">
+              <joint name="left_knee" axis="0 1 0" range="0 140" actuatorfrcrange="-100 100"/>
+              <geom name="left_shank" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.04" mass="1.2"/>
+              <body name="left_ankle_link" pos="0 0 -0.30">
+                <joint name="left_ankle_pitch" axis="0 1 0" range="-55 45" actuatorfrcrange="-60 60"/>
+                <inertial pos="0 0 0" mass="0.1" diaginertia="0.0001 0.0001 0.0001"/>
+                <body name="left_foot">
+                  <joint name="left_ankle_roll" axis="1 0 0" range="-30 30" actuatorfrcrange="-40 40"/>
+                  <geom name="left_sole" class="sole" type="box" pos="0.02 0 -0.045" size="0.12 0.06 0.015" mass="0.8"/>
+                  <site name="left_sole" pos="0.02 0 -0.06" size="0.01"/>
+                  <site name="left_ankle" pos="0 0 0" size="0.01"/>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+
+      <body name="right_hip_yaw_link" pos="0 -0.09 0">
+        <joint name="right_hip_yaw" axis="0 0 1" range="-30 30" actuatorfrcrange="-40 40"/>
+        <inertial pos="0 0 0" mass="0.3" diaginertia="0.0004 0.0004 0.0004"/>
+        <body name="right_hip_roll_link">
+          <joint name="right_hip_roll" axis="1 0 0" range="-35 25" actuatorfrcrange="-80 80"/>
+          <inertial pos="0 0 0" mass="0.3" diaginertia="0.0004 0.0004 0.0004"/>
+          <body name="right_thigh">
+            <joint name="right_hip_pitch" axis="0 1 0" range="-110 35" actuatorfrcrange="-80 80"/>
+            <geom name="right_thigh" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.045" mass="2.0"/>
+            <body name="right_shank" pos="0 0 -0.30">
+              <joint name="right_knee" axis="0 1 0" range="0 140" actuatorfrcrange="-100 100"/>
+              <geom name="right_shank" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.04" mass="1.2"/>
+              <body name="right_ankle_link" pos="0 0 -0.30">
+                <joint name="right_ankle_pitch" axis="0 1 0" range="-55 45" actuatorfrcrange="-60 60"/>
+                <inertial pos="0 0 0" mass="0.1" diaginertia="0.0001 0.0001 0.0001"/>
+                <body name="right_foot">
+                  <joint name="right_ankle_roll" axis="1 0 0" range="-30 30" actuatorfrcrange="-40 40"/>
+                  <geom name="right_sole" class="sole" type="box" pos="0.02 0 -0.045" size="0.12 0.06 0.015" mass="0.8"/>
+                  <site name="right_sole" pos="0.02 0 -0.06" size="0.01"/>
+                  <site name="right_ankle" pos="0 0 0" size="0.01"/>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+
+    <!-- The pushing ball: a rigid body that hits only the trunk; parked below the floor between pushes.
+         gravcomp keeps its flight straight so the launch speed is the impact speed. -->
+    <body name="ball" pos="0 0 -5" gravcomp="1">
+      <freejoint name="ball"/>
+      <geom name="ball" class="hittable" type="sphere" size="0.06" mass="2.0" solref="0.003 0.6" rgba="0.9 0.3 0.2 1"/>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <position name="left_hip_yaw_servo" joint="left_hip_yaw"/>
+    <position name="left_hip_roll_servo" joint="left_hip_roll"/>
+    <position name="left_hip_pitch_servo" joint="left_hip_pitch"/>
+    <position name="left_knee_servo" joint="left_knee"/>
+    <position name="left_ankle_pitch_servo" joint="left_ankle_pitch"/>
+    <position name="left_ankle_roll_servo" joint="left_ankle_roll"/>
+    <position name="right_hip_yaw_servo" joint="right_hip_yaw"/>
+    <position name="right_hip_roll_servo" joint="right_hip_roll"/>
+    <position name="right_hip_pitch_servo" joint="right_hip_pitch"/>
+    <position name="right_knee_servo" joint="right_knee"/>
+    <position name="right_ankle_pitch_servo" joint="right_ankle_pitch"/>
+    <position name="right_ankle_roll_servo" joint="right_ankle_roll"/>
+    <motor name="left_hip_yaw_ff" joint="left_hip_yaw"/>
+    <motor name="left_hip_roll_ff" joint="left_hip_roll"/>
+    <motor name="left_hip_pitch_ff" joint="left_hip_pitch"/>
+    <motor name="left_knee_ff" joint="left_knee"/>
+    <motor name="left_ankle_pitch_ff" joint="left_ankle_pitch"/>
+    <motor name="left_ankle_roll_ff" joint="left_ankle_roll"/>
+    <motor name="right_hip_yaw_ff" joint="right_hip_yaw"/>
+    <motor name="right_hip_roll_ff" joint="right_hip_roll"/>
+    <motor name="right_hip_pitch_ff" joint="right_hip_pitch"/>
+    <motor name="right_knee_ff" joint="right_knee"/>
+    <motor name="right_ankle_pitch_ff" joint="right_ankle_pitch"/>
+    <motor name="right_ankle_roll_ff" joint="right_ankle_roll"/>
+  </actuator>
+
+  <sensor>
+    <accelerometer name="pelvis_accel" site="imu"/>
+    <gyro name="pelvis_gyro" site="imu"/>
+  </sensor>
+</mujoco>
