@@ -1,0 +1,88 @@
+"""The trials of a dataset: every condition is drawn from ``(seed, trial index)``.
+
+Classes are balanced by the trial index (gait data cycles through the five gaits, push data
+through the four levels); everything else (gait of a push trial, speed, push step and phase,
+direction spread, level jitter, the episode seed) comes from a per-trial RNG, so two dataset
+seeds give different episodes and any trial can be re-drawn alone (resume, dask).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from pushlab.config import GAIT_NAMES, PUSH_LEVEL_NAMES
+
+KINDS: tuple[str, ...] = ("gait", "push")
+
+
+@dataclass(frozen=True)
+class TrialSpace:
+    """Ranges the conditions are drawn from (defaults: the issue's sweep)."""
+
+    speed_range: tuple[float, float] = (0.2, 0.35)  # m/s
+    gait_steps: int = 5
+    push_steps: int = 6
+    push_step_range: tuple[int, int] = (2, 3)  # the push lands during one of these steps (inclusive)
+    direction_spread_deg: float = 20.0  # +- around "from behind"
+    level_jitter: tuple[float, float] = (0.0, 1.0)  # fraction within the level's speed range
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One episode to run: its conditions and (for push data) the push."""
+
+    index: int
+    kind: str
+    seed: int  # the episode seed
+    gait: str
+    speed: float
+    steps: int
+    push_level: str | None = None
+    push_step: int | None = None
+    phase: float | None = None  # fraction of the push step at which the ball hits
+    direction: float | None = None  # deg; 0 = from behind
+    jitter: float | None = None  # where in the level's speed range
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Trial:
+        return cls(**d)
+
+
+def trial_seed(dataset_seed: int, index: int) -> int:
+    """The episode seed of trial ``index`` (a 31-bit integer from a SeedSequence)."""
+    return int(np.random.SeedSequence([int(dataset_seed), int(index)]).generate_state(1)[0] >> 1)
+
+
+def draw_trial(kind: str, dataset_seed: int, index: int, space: TrialSpace | None = None) -> Trial:
+    space = space or TrialSpace()
+    if kind not in KINDS:
+        raise ValueError(f"unknown dataset kind {kind!r}; one of {KINDS}")
+    seed = trial_seed(dataset_seed, index)
+    rng = np.random.default_rng(seed)
+    speed = round(float(rng.uniform(*space.speed_range)), 4)
+    if kind == "gait":
+        gait = GAIT_NAMES[index % len(GAIT_NAMES)]
+        return Trial(index, kind, seed, gait, speed, space.gait_steps)
+    gait = GAIT_NAMES[int(rng.integers(len(GAIT_NAMES)))]
+    lo, hi = space.push_step_range
+    return Trial(
+        index,
+        kind,
+        seed,
+        gait,
+        speed,
+        space.push_steps,
+        push_level=PUSH_LEVEL_NAMES[index % len(PUSH_LEVEL_NAMES)],
+        push_step=int(rng.integers(lo, hi + 1)),
+        phase=round(float(rng.uniform(0.0, 1.0)), 4),
+        direction=round(float(rng.uniform(-space.direction_spread_deg, space.direction_spread_deg)), 3),
+        jitter=round(float(rng.uniform(*space.level_jitter)), 4),
+    )
+
+
+def draw_trials(kind: str, dataset_seed: int, n: int, space: TrialSpace | None = None) -> list[Trial]:
+    return [draw_trial(kind, dataset_seed, i, space) for i in range(n)]

@@ -1,0 +1,92 @@
+"""The dataset row: one episode, its per-tick arrays as list columns, its labels as scalars.
+
+The same dict shape is what ``POST /v1/classify`` accepts as an episode (only the sensed arrays
+and the commanded ``gait`` / ``speed`` are read there; labels may be absent).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+from pushlab.robot import CLASSIFIED_JOINTS, joint_index
+
+SCHEMA_VERSION = 1
+
+#: Float per-tick columns: name -> (log key, column index or None for 1-D arrays).
+FLOAT_TICK_COLUMNS: dict[str, tuple[str, int | None]] = {"t": ("t", None)}
+for _j in CLASSIFIED_JOINTS:
+    FLOAT_TICK_COLUMNS[_j] = ("q", joint_index(_j))
+for _j in CLASSIFIED_JOINTS:
+    FLOAT_TICK_COLUMNS[f"{_j}_vel"] = ("qd", joint_index(_j))
+for _key, _axes in (
+    ("zmp", "xy"),
+    ("zmp_ref", "xy"),
+    ("com", "xyz"),
+    ("com_vel", "xyz"),
+    ("capture_point", "xy"),
+    ("accel", "xyz"),
+    ("gyro", "xyz"),
+):
+    for _i, _a in enumerate(_axes):
+        FLOAT_TICK_COLUMNS[f"{_key}_{_a}"] = (_key, _i)
+
+#: String per-tick columns: name -> log key.
+STR_TICK_COLUMNS: dict[str, str] = {
+    "region_ticks": "region",
+    "support_ticks": "support",
+    "strategy_ticks": "strategy",
+}
+TICK_COLUMNS: tuple[str, ...] = (*FLOAT_TICK_COLUMNS, *STR_TICK_COLUMNS)
+#: Per-tick float columns that may hold NaN (the ZMP without contact).
+NAN_OK_COLUMNS: frozenset[str] = frozenset({"zmp_x", "zmp_y"})
+
+#: Scalar columns: conditions (inputs) and labels / outcomes (never used as features).
+CONDITION_COLUMNS: tuple[str, ...] = (
+    "trial", "seed", "kind", "gait", "speed", "steps", "control_hz", "config"
+)
+LABEL_COLUMNS: tuple[str, ...] = (
+    "push_level",
+    "region",
+    "impulse",
+    "push_time",
+    "phase",
+    "direction",
+    "strategy",
+    "recovered",
+    "fallen",
+)
+#: What a classifier may read for the push / region tasks besides the tick arrays.
+COMMANDED_COLUMNS: tuple[str, ...] = ("gait", "speed")
+
+
+def tick_columns_from_log(log: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The per-tick columns of a row, from an episode log (``EpisodeResult.log``)."""
+    out: dict[str, Any] = {}
+    for name, (key, idx) in FLOAT_TICK_COLUMNS.items():
+        a = np.asarray(log[key], dtype=float)
+        out[name] = a if idx is None else a[:, idx]
+    for name, key in STR_TICK_COLUMNS.items():
+        out[name] = [str(s) for s in log[key]] if key in log else [""] * len(out["t"])
+    return out
+
+
+def row_to_jsonable(row: dict[str, Any]) -> dict[str, Any]:
+    """A row as plain JSON types (NaN of the ZMP as ``null``), e.g. for an HTTP request."""
+    out: dict[str, Any] = {}
+    for k, v in row.items():
+        if isinstance(v, np.ndarray):
+            v = v.tolist()
+        if k in NAN_OK_COLUMNS:
+            v = [None if (x is None or x != x) else float(x) for x in v]
+        elif isinstance(v, list):
+            v = [x for x in v]
+        elif isinstance(v, np.generic):
+            v = v.item()
+        out[k] = v
+    return out
+
+
+def config_json(cfg_dict: dict[str, Any]) -> str:
+    return json.dumps(cfg_dict, sort_keys=True)

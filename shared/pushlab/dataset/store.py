@@ -1,0 +1,200 @@
+"""Dataset files: one Parquet file per trial under ``DIR/trials/``, a manifest, CSV export.
+
+Every file is written to a temporary name in the same folder and moved into place with
+``os.replace``, so a killed sweep leaves only whole files and resuming skips them.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from pushlab.dataset.schema import (
+    FLOAT_TICK_COLUMNS,
+    LABEL_COLUMNS,
+    SCHEMA_VERSION,
+    STR_TICK_COLUMNS,
+)
+from pushlab.robot import CLASSIFIED_JOINTS
+
+MANIFEST = "manifest.json"
+TRIALS_DIR = "trials"
+
+_SCALARS: dict[str, pa.DataType] = {
+    "trial": pa.int64(),
+    "seed": pa.int64(),
+    "kind": pa.string(),
+    "gait": pa.string(),
+    "speed": pa.float64(),
+    "steps": pa.int64(),
+    "control_hz": pa.int64(),
+    "config": pa.string(),
+    "push_level": pa.string(),
+    "region": pa.string(),
+    "impulse": pa.float64(),
+    "push_time": pa.float64(),
+    "phase": pa.float64(),
+    "direction": pa.float64(),
+    "strategy": pa.string(),
+    "recovered": pa.bool_(),
+    "fallen": pa.bool_(),
+    "n_ticks": pa.int64(),
+}
+ROW_SCHEMA = pa.schema(
+    [pa.field(k, v) for k, v in _SCALARS.items()]
+    + [pa.field(k, pa.list_(pa.float64())) for k in FLOAT_TICK_COLUMNS]
+    + [pa.field(k, pa.list_(pa.string())) for k in STR_TICK_COLUMNS]
+)
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_json(path: Path, obj: Any) -> None:
+    atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True) + "\n").encode())
+
+
+def trial_path(root: Path, index: int) -> Path:
+    return Path(root) / TRIALS_DIR / f"trial-{index:06d}.parquet"
+
+
+def write_row(root: Path, row: dict[str, Any]) -> Path:
+    """Write one episode row atomically; returns its path."""
+    table = pa.Table.from_pylist([_arrow_ready(row)], schema=ROW_SCHEMA)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd")
+    path = trial_path(root, int(row["trial"]))
+    atomic_write_bytes(path, sink.getvalue().to_pybytes())
+    return path
+
+
+def _arrow_ready(row: dict[str, Any]) -> dict[str, Any]:
+    out = {}
+    for k in ROW_SCHEMA.names:
+        v = row.get(k)
+        out[k] = v.tolist() if isinstance(v, np.ndarray) else v
+    return out
+
+
+def done_trials(root: Path) -> set[int]:
+    d = Path(root) / TRIALS_DIR
+    if not d.is_dir():
+        return set()
+    return {int(p.stem.split("-")[1]) for p in d.glob("trial-*.parquet")}
+
+
+def read_manifest(root: Path) -> dict[str, Any] | None:
+    p = Path(root) / MANIFEST
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def write_manifest(root: Path, manifest: dict[str, Any]) -> None:
+    atomic_write_json(Path(root) / MANIFEST, {"schema": SCHEMA_VERSION, **manifest})
+
+
+def trial_files(root: Path) -> list[Path]:
+    return sorted((Path(root) / TRIALS_DIR).glob("trial-*.parquet"))
+
+
+def dataset_hash(root: Path) -> str:
+    """sha256 over the trial files' names and contents (what a model was trained on)."""
+    h = hashlib.sha256()
+    for p in trial_files(root):
+        h.update(p.name.encode())
+        h.update(hashlib.sha256(p.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def read_table(root: Path) -> pa.Table:
+    files = trial_files(root)
+    if not files:
+        raise FileNotFoundError(f"no trials under {root}/{TRIALS_DIR}")
+    return pa.concat_tables([pq.read_table(p, schema=ROW_SCHEMA) for p in files])
+
+
+def read_rows(root: Path) -> list[dict[str, Any]]:
+    """Every row as a dict; float tick columns as numpy arrays (NaN kept)."""
+    rows = read_table(root).to_pylist()
+    for r in rows:
+        for k in FLOAT_TICK_COLUMNS:
+            r[k] = np.asarray(r[k], dtype=float)
+    return rows
+
+
+#: The paper's CSV: one line per control tick, the joint angles and ZMP, and the class columns.
+CSV_TICK_COLUMNS: tuple[str, ...] = ("t", *CLASSIFIED_JOINTS, "zmp_x", "zmp_y", "com_x", "com_y", "com_z")
+CSV_CLASS_COLUMNS: tuple[str, ...] = ("gait", "push_level", "region")
+
+
+def export_csv(root: Path, out: Path) -> int:
+    """Write ``out`` in the paper's layout (trial, tick columns, zone, classes); returns lines."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    n = 0
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["trial", *CSV_TICK_COLUMNS, "zone", *CSV_CLASS_COLUMNS])
+            for row in _iter_rows(root):
+                cols = [row[c] for c in CSV_TICK_COLUMNS]
+                zone = row["region_ticks"]
+                classes = [row.get(c) for c in CSV_CLASS_COLUMNS]
+                for i in range(len(row["t"])):
+                    w.writerow([row["trial"], *(_fmt(c[i]) for c in cols), zone[i], *classes])
+                    n += 1
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return n
+
+
+def _fmt(x: float | None) -> str:
+    return "" if x is None or x != x else repr(float(x))
+
+
+def _iter_rows(root: Path) -> Iterator[dict[str, Any]]:
+    for p in trial_files(root):
+        yield from pq.read_table(p, schema=ROW_SCHEMA).to_pylist()
+
+
+def label_counts(rows: Iterable[dict[str, Any]], column: str) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for r in rows:
+        out[str(r.get(column))] = out.get(str(r.get(column)), 0) + 1
+    return out
+
+
+__all__ = [
+    "LABEL_COLUMNS",
+    "ROW_SCHEMA",
+    "atomic_write_json",
+    "dataset_hash",
+    "done_trials",
+    "export_csv",
+    "read_manifest",
+    "read_rows",
+    "write_manifest",
+    "write_row",
+]
