@@ -306,10 +306,13 @@ def rank_features(X: np.ndarray, y: np.ndarray, method: str = "anova", seed: int
 
     Constant features score 0; NaN scores (a feature constant within every class) count as 0.
     """
+    import warnings
+
     from sklearn.feature_selection import f_classif, mutual_info_classif
 
     if method == "anova":
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # constant features: scored 0 below
             scores, _ = f_classif(X, y)
     elif method == "mutual_info":
         scores = mutual_info_classif(X, y, random_state=seed)

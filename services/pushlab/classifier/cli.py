@@ -1,0 +1,111 @@
+"""``pushlab dataset generate|export-csv``, ``pushlab train`` and ``pushlab serve classifier``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAction) -> None:
+    ds = sub.add_parser("dataset", help="generate episode datasets (Parquet) and export CSV")
+    ds_sub = ds.add_subparsers(dest="dataset_command", metavar="ACTION", required=True)
+    g = ds_sub.add_parser("generate", help="run episodes in parallel into Parquet rows (resumes)")
+    g.add_argument("--kind", choices=("gait", "push"), required=True)
+    g.add_argument("--out", required=True, help="dataset folder")
+    g.add_argument("--trials", type=int, default=100)
+    g.add_argument("--seed", type=int, default=0, help="draws every condition of every trial")
+    g.add_argument("--workers", type=int, default=1, help="local processes")
+    g.add_argument("--dask-scheduler", metavar="tcp://HOST:PORT", help="run on a dask.distributed cluster")
+    g.add_argument("--no-progress", action="store_true")
+    g.add_argument("--json", action="store_true", help="print the manifest as one JSON object")
+    g.set_defaults(func=_generate)
+    e = ds_sub.add_parser("export-csv", help="write the paper's CSV layout (one line per tick)")
+    e.add_argument("--dataset", required=True)
+    e.add_argument("--out", required=True, help="CSV file")
+    e.add_argument("--json", action="store_true")
+    e.set_defaults(func=_export)
+
+    t = sub.add_parser("train", help="train and evaluate a K-means classifier")
+    t.add_argument("--task", choices=("gait", "push", "region"), required=True)
+    t.add_argument("--dataset", required=True)
+    t.add_argument("--test-dataset", help="held-out dataset (other seeds); default: split by seed")
+    t.add_argument("--models", default="models", help="model store folder")
+    t.add_argument("--ranking", choices=("anova", "mutual_info"), default="anova")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--no-record", action="store_true", help="skip the Rerun figures")
+    t.add_argument("--json", action="store_true")
+    t.set_defaults(func=_train)
+
+    s = serve_sub.add_parser("classifier", help="the classifier service (FastAPI + Zenoh queryable)")
+    s.add_argument("--host", default="127.0.0.1")
+    s.add_argument("--port", type=int, default=8000)
+    s.add_argument("--models", default="models")
+    s.add_argument("--max-body", type=int, default=16 * 1024 * 1024, help="bytes (413 past it)")
+    s.add_argument("--no-zenoh", action="store_true", help="REST only")
+    from pushlab.zenoh_config import add_zenoh_args
+
+    add_zenoh_args(s)
+    s.set_defaults(func=_serve)
+
+
+def _generate(args) -> int:
+    from pushlab.dataset.generate import generate
+
+    m = generate(
+        args.kind, args.out, args.trials, args.seed, args.workers, args.dask_scheduler,
+        progress=False if args.no_progress else None,
+    )
+    if args.json:
+        print(json.dumps(m))
+    else:
+        print(f"{args.out}: {m['rows']} rows ({m['written']} written, {m['skipped']} skipped), "
+              f"{m['trials_per_s']} trials/s; labels {m['labels']}")
+    return 0
+
+
+def _export(args) -> int:
+    from pushlab.dataset.store import export_csv
+
+    n = export_csv(args.dataset, args.out)
+    print(json.dumps({"csv": args.out, "lines": n}) if args.json else f"{args.out}: {n} lines")
+    return 0
+
+
+def _train(args) -> int:
+    from pushlab.classifier.train import train
+
+    model, path = train(
+        args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed, not args.no_record
+    )
+    m = model.metrics
+    if args.json:
+        print(json.dumps({"id": model.id, "path": str(path), "features": model.features, "metrics": m}))
+        return 0
+    refs = m["references"]
+    print(f"{model.id} -> {path}")
+    print(f"  features ({len(model.features)}): {', '.join(model.features)}")
+    h = m["held_out"]
+    acc, n = h["accuracy"], m["n_test"]
+    print(f"  held-out accuracy {acc:.3f} (n={n}), ARI {h['ari']:.3f}, NMI {h['nmi']:.3f}")
+    print(
+        f"  raw-trajectory K-means {refs['kmeans_raw_trajectories']['accuracy']:.3f}, "
+        f"all-feature K-means {refs['kmeans_all_features']['accuracy']:.3f}, "
+        f"logistic regression {refs['logistic_regression']['accuracy']:.3f}, paper 0.603, Semwal 2017 0.893"
+    )
+    return 0
+
+
+def _serve(args) -> int:
+    import uvicorn
+    from pushlab.classifier.api import Settings, create_app
+
+    conf = None
+    if not args.no_zenoh:
+        from pushlab.zenoh_config import ZenohOptions, build_config
+
+        conf = build_config(ZenohOptions.from_args(args))
+    app = create_app(Settings(models=args.models, max_body=args.max_body, zenoh_conf=conf))
+    print(f"classifier on http://{args.host}:{args.port} (models: {args.models})", file=sys.stderr)
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning", access_log=False)
+    return 0

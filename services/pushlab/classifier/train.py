@@ -1,0 +1,194 @@
+"""Training: features -> ranking -> scaler + KMeans(k = classes) -> Hungarian map -> held-out
+evaluation, with the paper's raw-trajectory K-means and a logistic-regression ceiling beside it.
+
+Held-out data: either a second dataset (``test_dataset``, other seeds), or a stratified split of
+the one dataset by episode seed (within each class, every ``TEST_EVERY``-th seed in seed order
+is held out), so no test episode's seed is ever seen in training.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pushlab import features as F
+from pushlab.classifier.mapping import hungarian_map, scores
+from pushlab.classifier.model import Model
+from pushlab.classifier.store import FIGURES, ModelStore
+from pushlab.dataset import store as dstore
+
+TEST_EVERY = 4
+K_CANDIDATES: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 24)
+N_INIT = 10
+
+
+@dataclass
+class Split:
+    train: list[dict]
+    test: list[dict]
+
+
+def split_by_seed(rows: list[dict], label: str, every: int = TEST_EVERY) -> Split:
+    train, test = [], []
+    for lab in sorted({str(r[label]) for r in rows}):
+        group = sorted((r for r in rows if str(r[label]) == lab), key=lambda r: int(r["seed"]))
+        for i, r in enumerate(group):
+            (test if i % every == every - 1 else train).append(r)
+    return Split(train, test)
+
+
+def _kmeans(X: np.ndarray, k: int, seed: int):
+    from sklearn.cluster import KMeans
+
+    return KMeans(n_clusters=k, n_init=N_INIT, random_state=seed).fit(X)
+
+
+def _fit_selected(X: np.ndarray, y: np.ndarray, labels: list[str], seed: int):
+    """Scaler + KMeans on ``X``; returns (mean, scale, centroids, cluster labels, train acc)."""
+    mean = X.mean(0)
+    scale = X.std(0)
+    scale[scale == 0] = 1.0
+    Z = (X - mean) / scale
+    km = _kmeans(Z, len(labels), seed)
+    cl = hungarian_map(km.labels_, y, len(labels), labels)
+    acc = float(np.mean(np.asarray(cl, dtype=object)[km.labels_] == y))
+    return mean, scale, km.cluster_centers_, cl, acc
+
+
+def choose_features(
+    X: np.ndarray, y: np.ndarray, labels: list[str], ranking: str, seed: int
+) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+    """Rank features on the training split and keep the top k with the best training accuracy
+    (the smallest k among ties). Returns (scores, selected indices, the k sweep)."""
+    sc = F.rank_features(X, y, ranking, seed)
+    sweep, best = [], None
+    for k in sorted({min(k, X.shape[1]) for k in K_CANDIDATES}):
+        idx = F.select_top(sc, k)
+        acc = _fit_selected(X[:, idx], y, labels, seed)[4]
+        sweep.append({"k": int(k), "train_accuracy": acc})
+        if best is None or acc > best[1] + 1e-9:
+            best = (idx, acc)
+    return sc, best[0], sweep
+
+
+def _reference_kmeans(Xtr, ytr, Xte, yte, labels, seed, scaled: bool) -> dict:
+    if scaled:
+        mean, scale = Xtr.mean(0), Xtr.std(0)
+        scale[scale == 0] = 1.0
+        Xtr, Xte = (Xtr - mean) / scale, (Xte - mean) / scale
+    km = _kmeans(Xtr, len(labels), seed)
+    cl = np.asarray(hungarian_map(km.labels_, ytr, len(labels), labels), dtype=object)
+    pred = km.predict(Xte)
+    out = scores(yte, cl[pred], pred, None, labels)
+    out["train_accuracy"] = float(np.mean(cl[km.labels_] == ytr))
+    return out
+
+
+def _reference_logreg(Xtr, ytr, Xte, yte, labels) -> dict:
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    if len(set(ytr)) < 2:
+        return {"accuracy": None}
+    clf = make_pipeline(StandardScaler(), LogisticRegression(max_iter=5000)).fit(Xtr, ytr)
+    pred = clf.predict(Xte)
+    return {"accuracy": float(np.mean(pred == yte)), "n": int(len(yte))}
+
+
+def train(
+    task: str,
+    dataset: str | Path,
+    models: str | Path | None = None,
+    test_dataset: str | Path | None = None,
+    ranking: str = "anova",
+    seed: int = 0,
+    record: bool = True,
+) -> tuple[Model, Path | None]:
+    """Train and evaluate one model; save it (and its Rerun figures) when ``models`` is given."""
+    t0 = time.perf_counter()
+    F.check_task(task)
+    label_col = F.TASK_LABEL[task]
+    rows = dstore.read_rows(Path(dataset))
+    if test_dataset is not None:
+        split = Split(rows, dstore.read_rows(Path(test_dataset)))
+    else:
+        split = split_by_seed(rows, label_col)
+    if not split.train or not split.test:
+        raise ValueError("need training and held-out episodes (dataset too small?)")
+    ytr, yte = F.labels(task, split.train), F.labels(task, split.test)
+    labels = sorted(set(ytr.tolist()))
+    if len(labels) < 2:
+        raise ValueError(f"the training split holds one {label_col} class only: {labels}")
+    Xtr, Xte = F.feature_matrix(task, split.train), F.feature_matrix(task, split.test)
+    names = list(F.feature_names(task))
+    rank, idx, sweep = choose_features(Xtr, ytr, labels, ranking, seed)
+    mean, scale, cent, cl, train_acc = _fit_selected(Xtr[:, idx], ytr, labels, seed)
+    dhash = dstore.dataset_hash(Path(dataset))
+    created = datetime.now(UTC)
+    digest = hashlib.sha256(cent.tobytes() + dhash.encode() + created.isoformat().encode()).hexdigest()[:8]
+    store = ModelStore(models) if models is not None else None
+    version = (store.count(task) + 1) if store else 1
+    model = Model(
+        id=f"{task}-v{version:03d}-{digest}",
+        task=task,
+        created=created.isoformat(timespec="milliseconds"),
+        dataset_hash=dhash,
+        all_features=names,
+        features=[names[i] for i in idx],
+        feature_index=idx,
+        mean=mean,
+        scale=scale,
+        centroids=cent,
+        cluster_labels=cl,
+        labels=labels,
+    )
+    pred = model.predict(Xte)
+    Zte = (Xte[:, idx] - mean) / scale
+    held = scores(yte, pred["label"], pred["cluster"], Zte, labels)
+    Rtr, Rte = F.raw_matrix(split.train), F.raw_matrix(split.test)
+    model.metrics = {
+        "held_out": held,
+        "train_accuracy": train_acc,
+        "n_train": len(split.train),
+        "n_test": len(split.test),
+        "test_seeds": sorted(int(r["seed"]) for r in split.test),
+        "split": "test_dataset" if test_dataset is not None else f"every {TEST_EVERY}th seed per class",
+        "ranking": ranking,
+        "feature_scores": {names[i]: float(rank[i]) for i in np.argsort(-rank)},
+        "k_sweep": sweep,
+        "references": {
+            "kmeans_raw_trajectories": _reference_kmeans(Rtr, ytr, Rte, yte, labels, seed, scaled=False),
+            "kmeans_all_features": _reference_kmeans(Xtr, ytr, Xte, yte, labels, seed, scaled=True),
+            "logistic_regression": _reference_logreg(Xtr, ytr, Xte, yte, labels),
+            "paper_kmeans": 0.60275,
+            "semwal_2017_deep": 0.8928,
+        },
+    }
+    model.meta = {
+        "dataset": str(Path(dataset).resolve()),
+        "test_dataset": str(Path(test_dataset).resolve()) if test_dataset else None,
+        "seed": seed,
+        "train_seconds": round(time.perf_counter() - t0, 3),
+    }
+    if store is None:
+        return model, None
+    staging = store.staging()
+    if record:
+        from pushlab.classifier.figures import record_figures
+
+        Ztr = (Xtr[:, idx] - mean) / scale
+        tr_clusters = model.predict(Xtr)["cluster"]
+        record_figures(staging / FIGURES, model, Ztr, ytr, tr_clusters, Zte, yte, pred["cluster"], held)
+    return model, store.save(model, staging)
+
+
+def train_job(task: str, dataset: str, models: str, test_dataset: str | None, ranking: str) -> dict[str, Any]:
+    """Entry point of a training job in a worker process (returns the model's description)."""
+    model, _ = train(task, dataset, models, test_dataset, ranking)
+    return model.info()

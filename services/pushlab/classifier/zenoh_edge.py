@@ -1,0 +1,53 @@
+"""The Zenoh queryables ``pushlab/classifier/<task>``: the same request and answer as REST."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from pushlab.classifier.classify import SCHEMA, RequestError, classify
+from pushlab.classifier.registry import ModelRegistry
+from pushlab.features import TASKS
+from pushlab.keys import classifier_key
+
+
+def _handler(task: str, registry: ModelRegistry, max_body: int):
+    import zenoh
+
+    def on_query(query) -> None:
+        try:
+            raw = query.payload.to_bytes() if query.payload is not None else b"{}"
+            if len(raw) > max_body:
+                raise RequestError(413, f"request larger than {max_body} bytes")
+            try:
+                body = json.loads(raw)
+            except (ValueError, UnicodeDecodeError):
+                raise RequestError(422, "the payload is not valid JSON") from None
+            if isinstance(body, dict) and body.setdefault("task", task) != task:
+                raise RequestError(422, f"task {body['task']!r} posted to the {task} queryable")
+            out = json.dumps(classify(body, registry))
+            query.reply(query.key_expr, out, encoding=zenoh.Encoding.APPLICATION_JSON)
+        except RequestError as exc:
+            query.reply_err(json.dumps({"schema": SCHEMA, "status": exc.status, "detail": exc.detail}))
+        except Exception as exc:  # noqa: BLE001 - a query must always get an answer
+            query.reply_err(json.dumps({"schema": SCHEMA, "status": 500, "detail": repr(exc)}))
+
+    return on_query
+
+
+@contextmanager
+def queryables(conf, registry: ModelRegistry, max_body: int) -> Iterator[object]:
+    """Open a session and serve one queryable per task for the life of the context."""
+    import zenoh
+
+    with zenoh.open(conf) as session:
+        qs = [
+            session.declare_queryable(classifier_key(t), _handler(t, registry, max_body), complete=True)
+            for t in TASKS
+        ]
+        try:
+            yield session
+        finally:
+            for q in qs:
+                q.undeclare()
