@@ -1,0 +1,188 @@
+"""The classifier end to end on real simulated episodes: datasets from the in-process episode
+runner, ``pushlab train``, then a real uvicorn server on loopback (a subprocess on a free port)
+answering held-out episodes over REST and Zenoh; bad bodies; training over the API; restart."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+from pushlab.dataset.generate import generate
+from pushlab.dataset.schema import LABEL_COLUMNS, row_to_jsonable
+from pushlab.dataset.store import read_rows
+from pushlab.zenoh_config import free_port, loopback_endpoint
+
+PUSHLAB = [sys.executable, "-m", "pushlab.cli"]
+GAIT_TRAIN, GAIT_TEST = 20, 10
+PUSH_TRAIN, PUSH_TEST = 24, 12
+#: Accuracy floors for these small datasets (the issue's targets are reported in docs/classifier.md).
+FLOORS = {"gait": 0.9, "push": 0.75}
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("classifier")
+    generate("gait", root / "gait_train", GAIT_TRAIN, seed=1, workers=2, progress=False)
+    generate("gait", root / "gait_test", GAIT_TEST, seed=2, workers=2, progress=False)
+    generate("push", root / "push_train", PUSH_TRAIN, seed=1, workers=2, progress=False)
+    generate("push", root / "push_test", PUSH_TEST, seed=2, workers=2, progress=False)
+    return root
+
+
+class Server:
+    def __init__(self, models: Path):
+        self.models = models
+        self.port, self.zport = free_port(), free_port()
+        self.proc: subprocess.Popen | None = None
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def start(self) -> Server:
+        cmd = PUSHLAB + ["serve", "classifier", "--port", str(self.port), "--models", str(self.models),
+                         "--listen", loopback_endpoint(self.zport)]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        t_end = time.time() + 60
+        while time.time() < t_end:
+            assert self.proc.poll() is None, self.proc.stderr.read().decode()
+            try:
+                httpx.get(self.url + "/livez", timeout=1)
+                return self
+            except httpx.HTTPError:
+                time.sleep(0.2)
+        raise TimeoutError("classifier did not start")
+
+    def stop(self) -> None:
+        if self.proc is not None:
+            self.proc.terminate()
+            self.proc.wait(10)
+            self.proc = None
+
+
+@pytest.fixture(scope="module")
+def server(data):
+    s = Server(data / "models").start()
+    yield s
+    s.stop()
+
+
+def _train_cli(data: Path, task: str, kind: str) -> dict:
+    out = subprocess.run(
+        PUSHLAB + ["train", "--task", task, "--dataset", str(data / f"{kind}_train"), "--test-dataset",
+                   str(data / f"{kind}_test"), "--models", str(data / "models"), "--json"],
+        check=True, capture_output=True, text=True,
+    ).stdout
+    return json.loads(out)
+
+
+def _sensed_only(row: dict) -> dict:
+    """A held-out row as a client would post it: no labels, no true push parameters."""
+    return {k: v for k, v in row_to_jsonable(row).items() if k not in LABEL_COLUMNS and k != "config"}
+
+
+def test_before_any_model_the_service_is_not_ready(server):
+    assert httpx.get(server.url + "/livez").status_code == 200
+    assert httpx.get(server.url + "/readyz").status_code == 503
+    r = httpx.post(server.url + "/v1/classify", json={"task": "gait", "features": [[0.0]]})
+    assert r.status_code == 503 and "no gait model" in r.json()["detail"]
+
+
+def test_train_over_the_api(server, data):
+    r = httpx.post(server.url + "/v1/models", json={"task": "gait", "dataset": str(data / "gait_train"),
+                                                     "test_dataset": str(data / "gait_test")})
+    assert r.status_code == 202, r.text
+    job = r.json()["job_id"]
+    t_end = time.time() + 120
+    while time.time() < t_end:
+        j = httpx.get(f"{server.url}/v1/jobs/{job}").json()
+        if j["status"] != "running":
+            break
+        time.sleep(0.5)
+    assert j["status"] == "done", j
+    assert httpx.get(server.url + "/readyz").json()["models"]["gait"] == j["model_id"]
+    info = httpx.get(f"{server.url}/v1/models/{j['model_id']}").json()
+    assert info["task"] == "gait" and info["metrics"]["held_out"]["n"] == GAIT_TEST
+    bad = httpx.post(server.url + "/v1/models", json={"task": "gait", "dataset": str(data / "nope")})
+    assert bad.status_code == 422
+    assert httpx.post(server.url + "/v1/models", json={"task": "walk", "dataset": "x"}).status_code == 422
+
+
+@pytest.mark.parametrize("task, kind", [("gait", "gait"), ("push", "push"), ("region", "push")])
+def test_held_out_episodes_over_rest(server, data, task, kind):
+    trained = _train_cli(data, task, kind)
+    assert (data / "models" / trained["id"] / "figures.rrd").stat().st_size > 0
+    server.stop()
+    server.start()  # the restarted service loads the new model as the task's default
+    rows = read_rows(data / f"{kind}_test")
+    label_col = {"gait": "gait", "push": "push_level", "region": "region"}[task]
+    body = {"task": task, "episodes": [_sensed_only(x) for x in rows]}
+    r = httpx.post(server.url + "/v1/classify", json=body, timeout=60)
+    assert r.status_code == 200, r.text
+    preds = r.json()["predictions"]
+    assert {p["model_id"] for p in preds} == {trained["id"]}
+    acc = float(np.mean([p["label"] == x[label_col] for p, x in zip(preds, rows, strict=True)]))
+    assert abs(acc - trained["metrics"]["held_out"]["accuracy"]) < 1e-9  # server == training evaluation
+    if task in FLOORS:
+        assert acc >= FLOORS[task], (task, acc, trained["metrics"]["held_out"]["confusion"])
+    for p in preds:
+        assert len(p["distances"]) == len(trained["metrics"]["held_out"]["confusion"])
+        assert p["margin"] >= 0
+
+
+def test_bad_requests(server, data):
+    row = _sensed_only(read_rows(data / "gait_test")[0])
+    post = lambda body, **kw: httpx.post(server.url + "/v1/classify", content=body, timeout=30, **kw)  # noqa: E731
+    short = dict(row, left_knee=row["left_knee"][:-1])
+    empty = {k: ([] if isinstance(v, list) else v) for k, v in row.items()}
+    cases = {
+        "not json": (b"{nope", "not valid JSON"),
+        "wrong length": (json.dumps({"task": "gait", "episodes": [short]}), "ticks"),
+        "nan": (json.dumps({"task": "gait", "features": [[float("nan")] * 3]}), "NaN or inf"),
+        "inf": (json.dumps({"task": "gait", "episodes": [dict(row, left_knee=[1e999] * len(row["t"]))]}),
+                "NaN or inf"),
+        "unknown task": (json.dumps({"task": "dance", "features": [[1.0]]}), "unknown task"),
+        "empty episode": (json.dumps({"task": "gait", "episodes": [empty]}), "empty episode"),
+        "no episodes": (json.dumps({"task": "gait", "episodes": []}), "non-empty"),
+        "vector length": (json.dumps({"task": "gait", "features": [[1.0] * 999]}), "must have"),
+    }
+    for name, (body, reason) in cases.items():
+        r = post(body)
+        assert r.status_code == 422 and reason in r.json()["detail"], (name, r.status_code, r.text)
+    r = post(json.dumps({"task": "gait", "model_id": "gait-v999-none", "features": [[1.0]]}))
+    assert r.status_code == 404
+    assert httpx.get(server.url + "/v1/models/nope").status_code == 404
+    big = b'{"task": "gait", "features": [[' + b"0.0, " * (17 * 1024 * 1024 // 5) + b"0.0]]}"
+    assert post(big).status_code == 413
+    metrics = httpx.get(server.url + "/metrics").text
+    assert 'pushlab_classifier_requests_total{status="422"}' in metrics
+
+
+def test_zenoh_queryable_answers_like_rest(server, data):
+    import zenoh
+    from pushlab.zenoh_config import ZenohOptions, build_config
+
+    rows = read_rows(data / "gait_test")[:3]
+    body = {"episodes": [_sensed_only(x) for x in rows]}
+    rest = httpx.post(server.url + "/v1/classify", json={"task": "gait", **body}, timeout=30).json()
+    conf = build_config(ZenohOptions(mode="peer", connect=[loopback_endpoint(server.zport)]))
+    with zenoh.open(conf) as s:
+        time.sleep(0.5)
+        ok = [r.ok for r in s.get("pushlab/classifier/gait", payload=json.dumps(body), timeout=10) if r.ok]
+        bad = [r.err for r in s.get("pushlab/classifier/gait", payload=b"{x", timeout=10) if r.err]
+    assert ok and json.loads(ok[0].payload.to_bytes())["predictions"] == rest["predictions"]
+    assert bad and json.loads(bad[0].payload.to_bytes())["status"] == 422
+
+
+def test_restart_serves_the_same_model(server):
+    before = httpx.get(server.url + "/v1/models").json()["defaults"]
+    server.stop()
+    server.start()
+    assert httpx.get(server.url + "/readyz").status_code == 200
+    assert httpx.get(server.url + "/v1/models").json()["defaults"] == before
