@@ -1,0 +1,49 @@
+"""Dataset generation on real episodes: the local pool, resume, and a dask.distributed
+LocalCluster on loopback give the same rows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pushlab.dataset.generate import generate
+from pushlab.dataset.store import read_manifest, read_rows
+from pushlab.features import SENSED_FLOAT_COLUMNS
+
+N = 4
+
+
+def _same_rows(a: list[dict], b: list[dict]) -> None:
+    assert len(a) == len(b)
+    for ra, rb in zip(a, b, strict=True):
+        assert ra.keys() == rb.keys()
+        for k in ra:
+            if isinstance(ra[k], np.ndarray):
+                np.testing.assert_array_equal(ra[k], rb[k], err_msg=k)
+            else:
+                assert ra[k] == rb[k], k
+
+
+def test_pool_resume_and_dask_agree(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    local = tmp_path / "local"
+    m = generate("push", local, 2, seed=5, workers=2, progress=False)
+    assert (m["written"], m["skipped"]) == (2, 0)
+    m = generate("push", local, N, seed=5, workers=2, progress=False)  # resume: only the new trials run
+    assert (m["written"], m["skipped"], m["rows"]) == (N - 2, 2, N)
+    with pytest.raises(ValueError, match="refusing"):
+        generate("push", local, N, seed=6, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+        protocol="tcp",
+    ) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        addr = cluster.scheduler_address
+        m = generate("push", tmp_path / "dask", N, seed=5, dask_scheduler=addr, progress=False)
+    assert m["runner"].startswith("dask:") and m["rows"] == N
+    a, b = read_rows(local), read_rows(tmp_path / "dask")
+    _same_rows(a, b)
+    assert read_manifest(local)["dataset_hash"] == read_manifest(tmp_path / "dask")["dataset_hash"]
+    assert {r["push_level"] for r in a} == {"low", "medium", "medium-high", "high"}
+    for r in a:
+        assert r["n_ticks"] == len(r["t"]) > 100
+        assert all(len(r[c]) == r["n_ticks"] for c in SENSED_FLOAT_COLUMNS)
