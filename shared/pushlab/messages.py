@@ -16,14 +16,14 @@ import json
 import math
 from collections import Counter
 from dataclasses import dataclass
+from dataclasses import fields as dataclass_fields
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
-
 from pushlab.config import CONTROL_HZ, GAIT_NAMES, PHYSICS_HZ, PUSH_LEVEL_NAMES
 from pushlab.robot import JOINT_NAMES, NUM_JOINTS
 from pushlab.state import JointCommand, RobotState
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 VERSION = 1
 ENCODING = "application/json"
@@ -125,52 +125,54 @@ def decode(payload: Any, kind: str) -> dict:
     return obj
 
 
-# Field checks for the messages services consume (fast: no pydantic on the 200 Hz path).
-def _vec(n: int, nullable: bool = False):
-    def check(v: Any) -> bool:
-        if v is None:
-            return nullable
-        return (
-            isinstance(v, list) and len(v) == n
-            and all(type(x) is float or (type(x) is int) for x in v)
-        )
-    return check
+# Field checks for the messages services consume (fast: no pydantic on the 200 Hz path). The
+# tables follow the dataclasses' annotations, so a field added to RobotState is checked too.
+def _num(x: Any) -> bool:
+    return type(x) is float or type(x) is int
+
+
+def _nums(v: Any, n: int | None = None) -> bool:
+    return isinstance(v, list) and (n is None or len(v) == n) and all(_num(x) for x in v)
 
 
 def _int(v: Any) -> bool:
     return type(v) is int and v >= 0
 
 
-def _float(v: Any) -> bool:
-    return type(v) in (float, int)
+def _check_for(annotation: str, length: int | None = None):
+    a = annotation.replace(" ", "")
+    nullable = a.endswith("|None")
+    a = a.removesuffix("|None")
+    if a == "int":
+        base = _int
+    elif a == "float":
+        base = _num
+    elif a == "str":
+        base = lambda v: isinstance(v, str)  # noqa: E731
+    elif a == "bool":
+        base = lambda v: isinstance(v, bool)  # noqa: E731
+    elif a == "list[float]":
+        base = lambda v: _nums(v, length)  # noqa: E731
+    elif a == "list[list[float]]":
+        base = lambda v: isinstance(v, list) and all(_nums(x) for x in v)  # noqa: E731
+    elif a == "list[list[float]|None]":
+        base = lambda v: isinstance(v, list) and all(x is None or _nums(x) for x in v)  # noqa: E731
+    else:
+        base = lambda v: True  # noqa: E731
+    if nullable:
+        return lambda v: v is None or base(v)
+    return base
 
 
-def _str(v: Any) -> bool:
-    return isinstance(v, str)
+def _table(cls, lengths: dict[str, int]) -> dict:
+    return {f.name: _check_for(str(f.type), lengths.get(f.name)) for f in dataclass_fields(cls)}
 
 
-def _bool(v: Any) -> bool:
-    return isinstance(v, bool)
-
-
-def _feet(v: Any) -> bool:
-    return isinstance(v, list) and len(v) == 2 and all(_vec(3)(p) for p in v)
-
-
-_STATE_FIELDS = {
-    "seq": _int, "t": _float, "q": _vec(NUM_JOINTS), "qd": _vec(NUM_JOINTS), "base_pos": _vec(3),
-    "base_quat": _vec(4), "base_linvel": _vec(3), "base_angvel": _vec(3), "accel": _vec(3),
-    "gyro": _vec(3), "com": _vec(3), "com_vel": _vec(3), "foot_force": _vec(2), "foot_pos": _feet,
-    "foot_yaw": _vec(2), "zmp": _vec(2, nullable=True),
-}
-_COMMAND_FIELDS = {
-    "seq": _int, "q_des": _vec(NUM_JOINTS), "qd_des": _vec(NUM_JOINTS), "kp": _vec(NUM_JOINTS),
-    "kd": _vec(NUM_JOINTS), "tau_ff": _vec(NUM_JOINTS), "strategy": _str, "zmp_ref": _vec(2),
-    "com_ref": _vec(3), "support": _str, "steps_completed": _int, "done": _bool,
-}
+_STATE_FIELDS = _table(RobotState, {"q": NUM_JOINTS, "qd": NUM_JOINTS})
+_COMMAND_FIELDS = _table(JointCommand, {n: NUM_JOINTS for n in ("q_des", "qd_des", "kp", "kd", "tau_ff")})
 REQUIRED: dict[str, tuple[str, ...]] = {
-    "state": ("robot", "episode", "config", *_STATE_FIELDS),
-    "command": ("robot", "episode", *_COMMAND_FIELDS),
+    "state": ("robot", "episode", "segment", "origin", "config", *_STATE_FIELDS),
+    "command": ("robot", "episode", "segment", *_COMMAND_FIELDS),
 }
 
 
@@ -185,16 +187,26 @@ def _check_envelope(obj: dict, kind: str) -> None:
         raise DecodeError("bad_field", f"{kind}.robot must be a string")
     if not isinstance(obj["episode"], str):
         raise DecodeError("bad_field", f"{kind}.episode must be a string")
+    if not _int(obj["segment"]):
+        raise DecodeError("bad_field", f"{kind}.segment must be a non-negative integer")
 
 
 # ----------------------------------------------------------------------------- state / command
 
 @dataclass
 class StateMsg:
-    """A state on the wire: which robot and episode it belongs to, and the episode's config."""
+    """A state on the wire.
+
+    ``episode`` names the episode, ``segment`` the part of it one controller core drives (0, then
+    +1 each time control is handed back after a lost controller); ``config`` is the
+    ``EpisodeConfig.to_dict()`` for that segment (its ``steps`` are the steps still to walk) and
+    ``origin`` the world (x, y) where that segment's plan starts.
+    """
 
     robot: str
     episode: str
+    segment: int
+    origin: list[float]
     config: dict
     state: RobotState
 
@@ -203,11 +215,16 @@ class StateMsg:
 class CommandMsg:
     robot: str
     episode: str
+    segment: int
     command: JointCommand
 
 
-def encode_state(robot: str, episode: str, config: dict, state: RobotState) -> bytes:
-    return encode("state", {"episode": episode, "config": config, **state.to_dict()}, robot)
+def encode_state(
+    robot: str, episode: str, config: dict, state: RobotState, segment: int = 0,
+    origin: list[float] | None = None,
+) -> bytes:
+    body = {"episode": episode, "segment": segment, "origin": origin or [0.0, 0.0], "config": config}
+    return encode("state", {**body, **state.to_dict()}, robot)
 
 
 def decode_state(payload: Any) -> StateMsg:
@@ -215,13 +232,18 @@ def decode_state(payload: Any) -> StateMsg:
     _check_envelope(obj, "state")
     if not isinstance(obj["config"], dict):
         raise DecodeError("bad_field", "state.config must be an object")
+    if not _nums(obj["origin"], 2):
+        raise DecodeError("bad_field", "state.origin must be [x, y]")
     _check_fields(obj, _STATE_FIELDS, "state")
     fields = {k: obj[k] for k in _STATE_FIELDS}
-    return StateMsg(obj["robot"], obj["episode"], obj["config"], RobotState.from_dict(fields))
+    return StateMsg(
+        obj["robot"], obj["episode"], obj["segment"], obj["origin"], obj["config"],
+        RobotState.from_dict(fields),
+    )
 
 
-def encode_command(robot: str, episode: str, cmd: JointCommand) -> bytes:
-    return encode("command", {"episode": episode, **cmd.to_dict()}, robot)
+def encode_command(robot: str, episode: str, cmd: JointCommand, segment: int = 0) -> bytes:
+    return encode("command", {"episode": episode, "segment": segment, **cmd.to_dict()}, robot)
 
 
 def decode_command(payload: Any) -> CommandMsg:
@@ -233,7 +255,7 @@ def decode_command(payload: Any) -> CommandMsg:
         cmd.validate()
     except ValueError as exc:
         raise DecodeError("bad_field", str(exc)) from None
-    return CommandMsg(obj["robot"], obj["episode"], cmd)
+    return CommandMsg(obj["robot"], obj["episode"], obj["segment"], cmd)
 
 
 # ----------------------------------------------------------------------------- sim streams
@@ -291,9 +313,13 @@ class _Req(BaseModel):
 
 
 class PushItem(_Req):
+    """One scheduled push (``PushSpec``): a named level, or an exact impulse with ``impulse_ns``."""
+
     level: Literal[PUSH_LEVEL_NAMES]  # type: ignore[valid-type]
     time_s: float = Field(ge=0.0, le=3600.0, allow_inf_nan=False)
     angle_deg: float = Field(0.0, ge=-360.0, le=360.0, allow_inf_nan=False)
+    speed_mps: float | None = Field(None, gt=0.0, le=20.0, allow_inf_nan=False)
+    impulse_ns: float | None = Field(None, gt=0.0, le=500.0, allow_inf_nan=False)
 
 
 class StartRequest(_Req):
@@ -318,7 +344,7 @@ class StartRequest(_Req):
     def episode_dict(self) -> dict:
         """The ``EpisodeConfig.to_dict()`` shape (without ``clock``)."""
         d = self.model_dump(exclude={"clock"})
-        d["pushes"] = [p.model_dump() for p in self.pushes]
+        d["pushes"] = [p.model_dump(exclude_none=True) for p in self.pushes]
         return d
 
 

@@ -1,7 +1,6 @@
 """Key expressions: one module, robot ids as single chunks, parsers invert builders."""
 
 import pytest
-
 from pushlab import keys
 
 

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-
 from pushlab import messages as m
 from pushlab.robot import NUM_JOINTS
 from pushlab.state import JointCommand, RobotState
@@ -16,7 +15,7 @@ def _state(rng, seq=7) -> RobotState:
     return RobotState(
         seq=seq, t=float(rng.random()), q=v(12), qd=v(12), base_pos=v(3), base_quat=v(4),
         base_linvel=v(3), base_angvel=v(3), accel=v(3), gyro=v(3), com=v(3), com_vel=v(3),
-        foot_force=v(2), foot_pos=[v(3), v(3)], foot_yaw=v(2), zmp=v(2),
+        foot_force=v(2), foot_pos=[v(3), v(3)], foot_yaw=v(2), zmp=v(2), foot_cop=[v(2), None],
     )
 
 
@@ -48,7 +47,10 @@ def test_state_round_trip_is_bit_exact():
 def test_state_without_contact_has_null_zmp():
     s = _state(np.random.default_rng(1))
     s.zmp = None
-    assert m.decode_state(m.encode_state("r", "e", {}, s)).state.zmp is None
+    s.foot_cop = [None, None]
+    msg = m.decode_state(m.encode_state("r", "e", {}, s, segment=2, origin=[0.5, -0.25]))
+    assert msg.state.zmp is None and msg.state.foot_cop == [None, None]
+    assert (msg.segment, msg.origin) == (2, [0.5, -0.25])
 
 
 def test_command_round_trip_is_bit_exact():
@@ -70,6 +72,7 @@ def test_command_round_trip_is_bit_exact():
         (b'{"schema": "pushlab.state/0"}', "bad_schema"),
         (b'{"schema": "pushlab.command/1"}', "bad_schema"),
         (b'{"schema": "pushlab.state/1", "robot": "r"}', "missing_field"),
+        (b'{"schema": "pushlab.state/1", "robot": "r", "episode": "e", "segment": 0}', "missing_field"),
     ],
 )
 def test_decode_errors_have_reasons(payload, reason):
@@ -82,7 +85,8 @@ def test_decode_errors_have_reasons(payload, reason):
 @pytest.mark.parametrize(
     "field, value",
     [("q", [0.0] * 11), ("q", ["a"] * 12), ("seq", -1), ("seq", 1.5), ("t", "now"),
-     ("foot_pos", [[0, 0, 0]]), ("zmp", [1.0]), ("robot", 5), ("episode", None), ("config", [])],
+     ("foot_pos", [["x", 0, 0]]), ("zmp", "here"), ("foot_cop", [None, ["a"]]), ("robot", 5),
+     ("episode", None), ("config", []), ("segment", -2), ("origin", [0.0])],
 )
 def test_state_with_bad_fields_is_rejected(field, value):
     obj = json.loads(m.encode_state("r", "e", {}, _state(np.random.default_rng(3))))

@@ -1,0 +1,1 @@
+"""``pushlab serve controller``: answers each robot's state with a joint command over Zenoh."""

@@ -1,0 +1,29 @@
+"""``pushlab serve controller [--robot ID]... | --all``."""
+
+from __future__ import annotations
+
+import argparse
+
+from pushlab.zenoh_config import add_zenoh_args
+
+
+def register(sub, serve_sub) -> None:  # noqa: ARG001
+    p = serve_sub.add_parser("controller", help="answer robots' states with joint commands over Zenoh")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--robot", action="append", metavar="ID", help="serve this robot (repeatable)")
+    g.add_argument("--all", action="store_true", help="serve every robot on the network (default)")
+    add_zenoh_args(p)
+    p.set_defaults(func=_serve)
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import logging
+
+    from pushlab import keys
+    from pushlab.controller.service import serve
+    from pushlab.zenoh_config import ZenohOptions
+    from pushlab.zenoh_loop import stop_on_signals
+
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    robots = None if args.all or not args.robot else [keys.check_robot_id(r) for r in args.robot]
+    return serve(ZenohOptions.from_args(args), robots, stop_on_signals())
