@@ -38,6 +38,7 @@ class RobotState:
     foot_pos: list[list[float]]  # sole centres [left, right], world, m
     foot_yaw: list[float]  # [left, right], rad
     zmp: list[float] | None  # measured centre of pressure (x, y), None without contact
+    foot_cop: list[list[float] | None]  # centre of pressure of each sole [left, right], None if unloaded
 
     def to_dict(self) -> dict:
         return asdict(self)

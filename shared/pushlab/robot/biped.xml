@@ -4,9 +4,11 @@
   The three hip axes meet at the hip point and the two ankle axes at the ankle point, so the
   leg is the paper's two-link manipulator (thigh = shank = 0.30 m) and has closed-form IK.
   Frames: x forward, y left, z up. All leg joint angles are zero with the legs straight.
-  Joints are driven by position servos whose stiffness (kp) and damping (kv) the controller sets
-  per joint at run time, plus a feed-forward torque motor; `actuatorfrcrange` clamps their sum
-  to the joint's torque limit.
+  Joints are driven by servos whose stiffness (kp) and damping (kv) the controller sets per joint
+  at run time, plus a feed-forward torque motor; `actuatorfrcrange` clamps their sum to the
+  joint's torque limit. The servos are `intvelocity` actuators: the set point (the activation) is
+  set to q_des at each control tick and integrates qd_des in between (a first-order hold, as a
+  servo drive does with position and velocity set points), so the set point never steps.
   Collision classes: contype/conaffinity 1 = floor and soles; 2 = trunk and the pushing ball.
 -->
 <mujoco model="pushlab_biped">
@@ -16,9 +18,9 @@
   <default>
     <joint armature="0.05" damping="0.5" frictionloss="0.0"/>
     <geom contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1"/>
-    <position kp="400" kv="10" inheritrange="0"/>
+    <intvelocity kp="400" kv="10"/>
     <default class="sole">
-      <geom contype="1" conaffinity="1" friction="1.0 0.02 0.001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.2 0.2 0.25 1"/>
+      <geom contype="1" conaffinity="1" friction="1.0 0.02 0.001" solref="0.015 1" solimp="0.9 0.95 0.001" rgba="0.2 0.2 0.25 1"/>
     </default>
     <default class="hittable">
       <geom contype="2" conaffinity="2"/>
@@ -105,18 +107,18 @@
   </worldbody>
 
   <actuator>
-    <position name="left_hip_yaw_servo" joint="left_hip_yaw"/>
-    <position name="left_hip_roll_servo" joint="left_hip_roll"/>
-    <position name="left_hip_pitch_servo" joint="left_hip_pitch"/>
-    <position name="left_knee_servo" joint="left_knee"/>
-    <position name="left_ankle_pitch_servo" joint="left_ankle_pitch"/>
-    <position name="left_ankle_roll_servo" joint="left_ankle_roll"/>
-    <position name="right_hip_yaw_servo" joint="right_hip_yaw"/>
-    <position name="right_hip_roll_servo" joint="right_hip_roll"/>
-    <position name="right_hip_pitch_servo" joint="right_hip_pitch"/>
-    <position name="right_knee_servo" joint="right_knee"/>
-    <position name="right_ankle_pitch_servo" joint="right_ankle_pitch"/>
-    <position name="right_ankle_roll_servo" joint="right_ankle_roll"/>
+    <intvelocity name="left_hip_yaw_servo" joint="left_hip_yaw" actrange="-3.2 3.2"/>
+    <intvelocity name="left_hip_roll_servo" joint="left_hip_roll" actrange="-3.2 3.2"/>
+    <intvelocity name="left_hip_pitch_servo" joint="left_hip_pitch" actrange="-3.2 3.2"/>
+    <intvelocity name="left_knee_servo" joint="left_knee" actrange="-3.2 3.2"/>
+    <intvelocity name="left_ankle_pitch_servo" joint="left_ankle_pitch" actrange="-3.2 3.2"/>
+    <intvelocity name="left_ankle_roll_servo" joint="left_ankle_roll" actrange="-3.2 3.2"/>
+    <intvelocity name="right_hip_yaw_servo" joint="right_hip_yaw" actrange="-3.2 3.2"/>
+    <intvelocity name="right_hip_roll_servo" joint="right_hip_roll" actrange="-3.2 3.2"/>
+    <intvelocity name="right_hip_pitch_servo" joint="right_hip_pitch" actrange="-3.2 3.2"/>
+    <intvelocity name="right_knee_servo" joint="right_knee" actrange="-3.2 3.2"/>
+    <intvelocity name="right_ankle_pitch_servo" joint="right_ankle_pitch" actrange="-3.2 3.2"/>
+    <intvelocity name="right_ankle_roll_servo" joint="right_ankle_roll" actrange="-3.2 3.2"/>
     <motor name="left_hip_yaw_ff" joint="left_hip_yaw"/>
     <motor name="left_hip_roll_ff" joint="left_hip_roll"/>
     <motor name="left_hip_pitch_ff" joint="left_hip_pitch"/>

@@ -1,0 +1,160 @@
+"""Footstep plans: the timeline of support phases and the ZMP reference they imply.
+
+A walk starts and ends standing on both feet. The plan is a list of phases: double support (the
+ZMP moves linearly between two points) and single support (the ZMP stays at the stance sole's
+centre while the other foot swings to its target). Recovery steps re-plan from any tick by
+replacing the phases that have not started yet.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pushlab.config import Gait
+
+SETTLE_S = 0.3  # standing still before the first weight shift
+FIRST_SHIFT_S = 0.6  # double support that moves the ZMP onto the first stance foot
+FINAL_SHIFT_S = 0.6  # double support that brings the ZMP back between the feet
+STAND_AFTER_S = 1.0  # standing still at the end
+
+
+@dataclass
+class Phase:
+    kind: str  # "double" | "single"
+    t0: float
+    t1: float
+    zmp_from: np.ndarray  # (2,)
+    zmp_to: np.ndarray  # (2,)
+    stance: str | None = None  # single support: the stance leg
+    swing_from: np.ndarray | None = None  # single support: swing sole start (x, y)
+    swing_to: np.ndarray | None = None  # single support: swing sole target (x, y)
+    recovery: bool = False  # a step inserted by the step strategy
+
+    @property
+    def duration(self) -> float:
+        return self.t1 - self.t0
+
+
+def other(leg: str) -> str:
+    return "right" if leg == "left" else "left"
+
+
+@dataclass
+class FootstepPlan:
+    phases: list[Phase] = field(default_factory=list)
+
+    @property
+    def end_time(self) -> float:
+        return self.phases[-1].t1
+
+    def phase_at(self, t: float) -> int:
+        for i, ph in enumerate(self.phases):
+            if t < ph.t1:
+                return i
+        return len(self.phases) - 1
+
+    def zmp_reference(self, dt: float, t_end: float) -> np.ndarray:
+        """ZMP reference sampled at k * dt for k = 0 .. t_end / dt (the last phase held after)."""
+        n = int(round(t_end / dt)) + 1
+        t = np.arange(n) * dt
+        ref = np.empty((n, 2))
+        ref[:] = self.phases[-1].zmp_to
+        for ph in self.phases:
+            sel = (t >= ph.t0 - 1e-9) & (t < ph.t1 - 1e-9)
+            if not sel.any():
+                continue
+            s = ((t[sel] - ph.t0) / ph.duration)[:, None]
+            ref[sel] = ph.zmp_from + (ph.zmp_to - ph.zmp_from) * s
+        return ref
+
+
+    def foot_trajectories(self, dt: float, n: int, swing_height: float) -> dict[str, np.ndarray]:
+        """Sole centre positions (n, 3) of both feet at k * dt (stance feet still, swing per profile)."""
+        first = next((ph for ph in self.phases if ph.kind == "single"), None)
+        feet = {}
+        for leg in ("left", "right"):
+            start = None
+            for ph in self.phases:
+                if ph.kind == "single" and ph.stance != leg:
+                    start = ph.swing_from
+                    break
+                if ph.kind == "single" and ph.stance == leg:
+                    start = ph.zmp_from
+                    break
+            feet[leg] = np.array([*start, 0.0]) if start is not None else None
+        if first is None:
+            mid = self.phases[0].zmp_from
+            return {leg: np.tile([mid[0], mid[1], 0.0], (n, 1)) for leg in ("left", "right")}
+        out = {leg: np.empty((n, 3)) for leg in ("left", "right")}
+        t = np.arange(n) * dt
+        for leg in ("left", "right"):
+            out[leg][:] = feet[leg]
+        for ph in self.phases:
+            if ph.kind != "single":
+                continue
+            leg = other(ph.stance)
+            sel = t >= ph.t0 - 1e-9
+            during = sel & (t < ph.t1 - 1e-9)
+            after = t >= ph.t1 - 1e-9
+            s = np.clip((t[during] + dt - ph.t0) / ph.duration, 0.0, 1.0)
+            hor = s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+            out[leg][during, :2] = ph.swing_from + np.outer(hor, ph.swing_to - ph.swing_from)
+            out[leg][during, 2] = swing_height * 64.0 * (s * (1.0 - s)) ** 3
+            out[leg][after, :2] = ph.swing_to
+            out[leg][after, 2] = 0.0
+        return out
+
+
+def plan_walk(gait: Gait, steps: int, speed: float, first_swing: str = "right", x0: float = 0.0) -> FootstepPlan:
+    """A straight walk of ``steps`` steps at ``speed`` from feet side by side at ``x0``.
+
+    Steps 1 .. steps-1 advance the swing foot to one step length ahead of the stance foot; the
+    last step brings it beside the stance foot.
+    """
+    half_w = gait.step_width / 2.0
+    y = {"left": half_w, "right": -half_w}
+    feet = {"left": np.array([x0, y["left"]]), "right": np.array([x0, y["right"]])}
+    length = gait.step_length(speed)
+    t_ss = gait.step_period * (1.0 - gait.double_support_ratio)
+    t_ds = gait.step_period * gait.double_support_ratio
+    mid = (feet["left"] + feet["right"]) / 2.0
+    phases = [Phase("double", 0.0, SETTLE_S, mid, mid)]
+    swing = first_swing
+    stance = other(swing)
+    t = SETTLE_S
+    phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[stance].copy()))
+    t += FIRST_SHIFT_S
+    for i in range(steps):
+        stance = other(swing)
+        last = i == steps - 1
+        target_x = feet[stance][0] + (0.0 if last else length)
+        target = np.array([target_x, y[swing]])
+        phases.append(
+            Phase("single", t, t + t_ss, feet[stance].copy(), feet[stance].copy(), stance=stance,
+                  swing_from=feet[swing].copy(), swing_to=target.copy())
+        )
+        t += t_ss
+        feet[swing] = target
+        if last:
+            mid = (feet["left"] + feet["right"]) / 2.0
+            phases.append(Phase("double", t, t + FINAL_SHIFT_S, feet[stance].copy(), mid))
+            t += FINAL_SHIFT_S
+            phases.append(Phase("double", t, t + STAND_AFTER_S, mid, mid))
+            t += STAND_AFTER_S
+        else:
+            phases.append(Phase("double", t, t + t_ds, feet[stance].copy(), target.copy()))
+            t += t_ds
+        swing = stance
+    if steps == 0:
+        phases.append(Phase("double", t, t + STAND_AFTER_S, mid, mid))
+    return FootstepPlan(phases)
+
+
+def swing_profile(s: float) -> tuple[float, float]:
+    """Horizontal progress (minimum jerk) and height fraction (64 s^3 (1-s)^3) at phase s in [0, 1]."""
+    s = min(max(s, 0.0), 1.0)
+    horizontal = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+    height = 64.0 * (s * (1.0 - s)) ** 3
+    return horizontal, height
