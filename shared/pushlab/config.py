@@ -24,11 +24,11 @@ class Gait:
 
     name: str
     hip_height: float  # pelvis (hip axis) height above the floor while walking, m
-    step_period: float = 0.6  # s per step (single + double support)
-    double_support_ratio: float = 0.2
+    step_period: float = 0.8  # s per step (single + double support)
+    double_support_ratio: float = 0.4
     step_width: float = 0.18  # lateral distance between the feet centres, m
     swing_height: float = 0.05  # m
-    default_speed: float = 0.3  # m/s
+    default_speed: float = 0.25  # m/s
 
     def step_length(self, speed: float) -> float:
         return speed * self.step_period
@@ -38,11 +38,11 @@ class Gait:
 
 
 GAITS: dict[str, Gait] = {
-    "normal": Gait("normal", hip_height=0.60),
-    "crouch1": Gait("crouch1", hip_height=0.57),
-    "crouch2": Gait("crouch2", hip_height=0.54),
-    "crouch3": Gait("crouch3", hip_height=0.51),
-    "crouch4": Gait("crouch4", hip_height=0.48),
+    "normal": Gait("normal", hip_height=0.62),
+    "crouch1": Gait("crouch1", hip_height=0.59),
+    "crouch2": Gait("crouch2", hip_height=0.56),
+    "crouch3": Gait("crouch3", hip_height=0.53),
+    "crouch4": Gait("crouch4", hip_height=0.50),
 }
 GAIT_NAMES: tuple[str, ...] = tuple(GAITS)
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from pushlab.config import Gait
 
 SETTLE_S = 0.3  # standing still before the first weight shift
@@ -69,7 +68,6 @@ class FootstepPlan:
             ref[sel] = ph.zmp_from + (ph.zmp_to - ph.zmp_from) * s
         return ref
 
-
     def foot_trajectories(self, dt: float, n: int, swing_height: float) -> dict[str, np.ndarray]:
         """Sole centre positions (n, 3) of both feet at k * dt (stance feet still, swing per profile)."""
         first = next((ph for ph in self.phases if ph.kind == "single"), None)
@@ -107,7 +105,9 @@ class FootstepPlan:
         return out
 
 
-def plan_walk(gait: Gait, steps: int, speed: float, first_swing: str = "right", x0: float = 0.0) -> FootstepPlan:
+def plan_walk(
+    gait: Gait, steps: int, speed: float, first_swing: str = "right", x0: float = 0.0
+) -> FootstepPlan:
     """A straight walk of ``steps`` steps at ``speed`` from feet side by side at ``x0``.
 
     Steps 1 .. steps-1 advance the swing foot to one step length ahead of the stance foot; the
@@ -132,8 +132,16 @@ def plan_walk(gait: Gait, steps: int, speed: float, first_swing: str = "right", 
         target_x = feet[stance][0] + (0.0 if last else length)
         target = np.array([target_x, y[swing]])
         phases.append(
-            Phase("single", t, t + t_ss, feet[stance].copy(), feet[stance].copy(), stance=stance,
-                  swing_from=feet[swing].copy(), swing_to=target.copy())
+            Phase(
+                "single",
+                t,
+                t + t_ss,
+                feet[stance].copy(),
+                feet[stance].copy(),
+                stance=stance,
+                swing_from=feet[swing].copy(),
+                swing_to=target.copy(),
+            )
         )
         t += t_ss
         feet[swing] = target

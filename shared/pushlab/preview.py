@@ -11,9 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_discrete_are
-
 from pushlab.config import GRAVITY
+from scipy.linalg import solve_discrete_are
 
 
 @dataclass(frozen=True)
@@ -32,7 +31,9 @@ class PreviewGains:
         return len(self.gp)
 
 
-def preview_gains(dt: float, z_c: float, horizon_s: float = 1.6, q_e: float = 1.0, r: float = 1e-6) -> PreviewGains:
+def preview_gains(
+    dt: float, z_c: float, horizon_s: float = 1.6, q_e: float = 1.0, r: float = 1e-6
+) -> PreviewGains:
     a = np.array([[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     b = np.array([dt**3 / 6.0, dt * dt / 2.0, dt])
     c = np.array([1.0, 0.0, -z_c / GRAVITY])
@@ -68,7 +69,9 @@ class PreviewController:
         self.state[:, 0] = com_xy
         self.err_sum = np.zeros(2)
 
-    def reset(self, com_xy: np.ndarray, com_vel_xy: np.ndarray | None = None, zmp_xy: np.ndarray | None = None):
+    def reset(
+        self, com_xy: np.ndarray, com_vel_xy: np.ndarray | None = None, zmp_xy: np.ndarray | None = None
+    ):
         """Restart from a (measured) COM state, keeping the preview servo consistent with it."""
         self.state[:, 0] = com_xy
         self.state[:, 1] = 0.0 if com_vel_xy is None else com_vel_xy

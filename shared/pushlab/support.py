@@ -11,9 +11,8 @@ Regions of a measured ZMP (the paper's dark grey, light grey and green line):
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull
-
 from pushlab.config import COG_PATH_BAND_M, SAFE_MARGIN_M
+from scipy.spatial import ConvexHull
 
 REGIONS: tuple[str, ...] = ("single_support_safe", "double_support_safe", "cog_path", "outside")
 
@@ -22,7 +21,12 @@ def sole_corners(center: np.ndarray, yaw: float, half_length: float, half_width:
     """The four ground corners (4, 2) of a sole rectangle, counter-clockwise."""
     c, s = np.cos(yaw), np.sin(yaw)
     local = np.array(
-        [[half_length, half_width], [-half_length, half_width], [-half_length, -half_width], [half_length, -half_width]]
+        [
+            [half_length, half_width],
+            [-half_length, half_width],
+            [-half_length, -half_width],
+            [half_length, -half_width],
+        ]
     )
     rot = np.array([[c, -s], [s, c]])
     return local @ rot.T + np.asarray(center[:2])

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-
 from pushlab import robot
 from pushlab.config import CONTROL_HZ, GAITS, GRAVITY, Gait
 from pushlab.footsteps import FootstepPlan, Phase, plan_walk, swing_profile
@@ -35,9 +34,9 @@ class WalkingOptions:
     swing_attitude: bool = True
     #: move the trunk so the whole-body COM (swing leg included) follows the pattern
     track_full_com: bool = False
-    stabilize: bool = True
+    stabilize: bool = False
     #: mass (kg) of each leg lumped at its sole in the ZMP model (0: single-mass LIPM)
-    foot_mass: float = 3.0
+    foot_mass: float = 0.0
     #: time constant (s) of the trunk-to-COM offset learnt from the measured COM (0: off)
     com_adapt_s: float = 1.0
     gains: StabilizerGains = field(default_factory=StabilizerGains)
@@ -214,7 +213,7 @@ class WalkingController:
         n = self.gains.horizon
         last = len(self.zmp_ref) - 1
         body_ref = self.body_zmp_ref
-        future = body_ref[min(k + 1, last): min(k + 1 + n, last + 1)]
+        future = body_ref[min(k + 1, last) : min(k + 1 + n, last + 1)]
         if len(future) < n:
             future = np.vstack([future, np.repeat(body_ref[-1:], n - len(future), axis=0)])
         ref_now = self.zmp_ref[min(k, last)]
@@ -259,7 +258,9 @@ class WalkingController:
         if self.opt.com_adapt_s > 0.0:  # learn the trunk-to-COM offset from the measured COM
             err = np.asarray(state.com[:2]) - self._com_cmd_prev
             self.com_offset[:2] += (self.dt / self.opt.com_adapt_s) * err
-        base = np.array([com_ref_xy[0] - self.com_offset[0], com_ref_xy[1] - self.com_offset[1], self.gait.hip_height])
+        base = np.array(
+            [com_ref_xy[0] - self.com_offset[0], com_ref_xy[1] - self.com_offset[1], self.gait.hip_height]
+        )
         mf = self.foot_mass
         full_com_ref = ((self.geo.mass - 2.0 * mf) * com_ref_xy + mf * (left[:2] + right[:2])) / self.geo.mass
         self._com_cmd_prev = full_com_ref

@@ -13,7 +13,6 @@ from dataclasses import asdict, dataclass
 
 import mujoco
 import numpy as np
-
 from pushlab import robot
 from pushlab.config import (
     BALL_MASS_KG,
@@ -196,11 +195,15 @@ class World:
             d.xfrc_applied[self.trunk, 0:3] = act["force"]
         else:
             lvl = PUSH_LEVELS[spec.level]
-            speed = spec.speed_mps if spec.speed_mps is not None else self._rng.uniform(lvl.speed_min, lvl.speed_max)
+            speed = (
+                spec.speed_mps
+                if spec.speed_mps is not None
+                else self._rng.uniform(lvl.speed_min, lvl.speed_max)
+            )
             act["mode"] = "ball"
             act["speed"] = float(speed)
             self._launch_ball(direction, float(speed))
-            act["ball_v0"] = d.qvel[self.ball_vadr: self.ball_vadr + 3].copy()
+            act["ball_v0"] = d.qvel[self.ball_vadr : self.ball_vadr + 3].copy()
         self._active = act
 
     def _launch_ball(self, direction: np.ndarray, speed: float) -> None:
@@ -215,16 +218,16 @@ class World:
         start = target - direction * (to_surface + radius + BALL_GAP_M)
         trunk_vel = d.qvel[0:3].copy()
         trunk_vel[2] = 0.0
-        d.qpos[self.ball_qadr: self.ball_qadr + 3] = start
-        d.qpos[self.ball_qadr + 3: self.ball_qadr + 7] = [1.0, 0.0, 0.0, 0.0]
-        d.qvel[self.ball_vadr: self.ball_vadr + 6] = 0.0
-        d.qvel[self.ball_vadr: self.ball_vadr + 3] = trunk_vel + direction * speed
+        d.qpos[self.ball_qadr : self.ball_qadr + 3] = start
+        d.qpos[self.ball_qadr + 3 : self.ball_qadr + 7] = [1.0, 0.0, 0.0, 0.0]
+        d.qvel[self.ball_vadr : self.ball_vadr + 6] = 0.0
+        d.qvel[self.ball_vadr : self.ball_vadr + 3] = trunk_vel + direction * speed
 
     def _park_ball(self) -> None:
         d = self.data
-        d.qpos[self.ball_qadr: self.ball_qadr + 3] = BALL_PARK
-        d.qpos[self.ball_qadr + 3: self.ball_qadr + 7] = [1.0, 0.0, 0.0, 0.0]
-        d.qvel[self.ball_vadr: self.ball_vadr + 6] = 0.0
+        d.qpos[self.ball_qadr : self.ball_qadr + 3] = BALL_PARK
+        d.qpos[self.ball_qadr + 3 : self.ball_qadr + 7] = [1.0, 0.0, 0.0, 0.0]
+        d.qvel[self.ball_vadr : self.ball_vadr + 6] = 0.0
 
     def _ball_touching(self) -> bool:
         d = self.data
@@ -248,7 +251,7 @@ class World:
             act["contact"] |= touching
             if not (act["contact"] and not touching) and elapsed < BALL_PARK_AFTER_S:
                 return
-            v_now = d.qvel[self.ball_vadr: self.ball_vadr + 3].copy()
+            v_now = d.qvel[self.ball_vadr : self.ball_vadr + 3].copy()
             impulse_vec = BALL_MASS_KG * (act["ball_v0"] - v_now)
             self._park_ball()
         mujoco.mj_forward(self.model, d)
@@ -306,7 +309,8 @@ class World:
         self._last_force, self._last_zmp = force, zmp
         feet_pos = [d.site_xpos[self.sole_site[leg]].tolist() for leg in robot.LEGS]
         feet_yaw = [
-            math.atan2(d.site_xmat[self.sole_site[leg]][3], d.site_xmat[self.sole_site[leg]][0]) for leg in robot.LEGS
+            math.atan2(d.site_xmat[self.sole_site[leg]][3], d.site_xmat[self.sole_site[leg]][0])
+            for leg in robot.LEGS
         ]
         return RobotState(
             seq=self.seq,
@@ -317,8 +321,8 @@ class World:
             base_quat=d.qpos[3:7].tolist(),
             base_linvel=d.qvel[0:3].tolist(),
             base_angvel=d.qvel[3:6].tolist(),
-            accel=d.sensordata[self.accel_adr: self.accel_adr + 3].tolist(),
-            gyro=d.sensordata[self.gyro_adr: self.gyro_adr + 3].tolist(),
+            accel=d.sensordata[self.accel_adr : self.accel_adr + 3].tolist(),
+            gyro=d.sensordata[self.gyro_adr : self.gyro_adr + 3].tolist(),
             com=d.subtree_com[self.trunk].tolist(),
             com_vel=d.subtree_linvel[self.trunk].tolist(),
             foot_force=[force["left"], force["right"]],
@@ -366,5 +370,6 @@ class World:
     def body_poses(self) -> dict[str, tuple[list[float], list[float]]]:
         d = self.data
         return {
-            self.model.body(i).name: (d.xpos[i].tolist(), d.xquat[i].tolist()) for i in range(1, self.model.nbody)
+            self.model.body(i).name: (d.xpos[i].tolist(), d.xquat[i].tolist())
+            for i in range(1, self.model.nbody)
         }

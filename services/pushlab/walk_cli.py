@@ -1,0 +1,100 @@
+"""`pushlab walk`: one episode in-process (or through the Zenoh services with --via-zenoh)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+
+from pushlab.config import GAIT_NAMES, PUSH_LEVEL_NAMES
+
+PUSH_RE = re.compile(r"^(?P<level>[a-z-]+)@(?P<t>[0-9.]+)(?::(?P<angle>-?[0-9.]+))?$")
+
+
+def parse_push(text: str):
+    """``LEVEL@T_SECONDS[:ANGLE_DEG]`` -> PushSpec."""
+    from pushlab.world import PushSpec
+
+    m = PUSH_RE.match(text)
+    if not m or m["level"] not in PUSH_LEVEL_NAMES:
+        raise argparse.ArgumentTypeError(
+            f"push must be LEVEL@T_SECONDS[:ANGLE_DEG] with LEVEL in {', '.join(PUSH_LEVEL_NAMES)}: {text!r}"
+        )
+    return PushSpec(level=m["level"], time_s=float(m["t"]), angle_deg=float(m["angle"] or 0.0))
+
+
+def add_episode_arguments(p: argparse.ArgumentParser) -> None:
+    from pushlab.episode import STRATEGY_SETS
+
+    p.add_argument("--gait", choices=GAIT_NAMES, default="normal")
+    p.add_argument("--steps", type=int, default=10)
+    p.add_argument("--speed", type=float, default=None, help="m/s (default: the gait's)")
+    p.add_argument("--push", action="append", type=parse_push, default=[], metavar="LEVEL@T[:ANGLE]")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--control-hz", type=int, default=200)
+    p.add_argument("--strategies", choices=STRATEGY_SETS, default="ankle+hip+step")
+
+
+def register(sub, serve_sub) -> None:  # noqa: ARG001
+    p = sub.add_parser("walk", help="run one walking episode and print its summary")
+    add_episode_arguments(p)
+    p.add_argument("--via-zenoh", action="store_true", help="run it through local sim + controller services")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_walk)
+
+
+def config_from_args(args: argparse.Namespace):
+    from pushlab.episode import EpisodeConfig
+
+    return EpisodeConfig(
+        gait=args.gait,
+        steps=args.steps,
+        speed=args.speed,
+        seed=args.seed,
+        control_hz=args.control_hz,
+        pushes=list(args.push),
+        strategies=args.strategies,
+    )
+
+
+def _walk(args: argparse.Namespace) -> int:
+    try:
+        cfg = config_from_args(args)
+    except ValueError as exc:
+        print(f"pushlab walk: {exc}", file=sys.stderr)
+        return 2
+    if args.via_zenoh:
+        from pushlab.sim.local import run_via_zenoh
+
+        summary = run_via_zenoh(cfg)
+    else:
+        from pushlab.episode import run_episode
+
+        summary = run_episode(cfg).summary()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(format_summary(summary))
+    return 0
+
+
+def format_summary(s: dict) -> str:
+    lines = [
+        f"gait {s['gait']} at {s['speed_mps']:.2f} m/s, seed {s['seed']}: "
+        + ("FELL" if s["fell"] else "walked")
+        + f" {s['steps_completed']}/{s['steps_planned']} steps, {s['distance_m']:.2f} m in {s['sim_time_s']:.1f} s sim"
+        + f" ({s['wall_time_s']:.2f} s wall, {s['sim_time_s'] / max(s['wall_time_s'], 1e-9):.0f}x real time)",
+        f"ZMP in the safe region {100 * s['zmp_in_support_ratio']:.1f} % of ticks, "
+        f"tracking RMS {1000 * (s['zmp_tracking_rms_m'] or 0):.1f} mm",
+    ]
+    for p in s["pushes"]:
+        extra = ""
+        if "strategy" in p:
+            extra = f", strategy {p['strategy']}, {'recovered' if p.get('recovered') else 'not recovered'}"
+        lines.append(
+            f"push {p['level']} at {p['time_s']:.2f} s, {p['angle_deg']:.0f} deg: impulse {p['impulse_ns']:.2f} N s, "
+            f"COM dv {p['delta_v_mps']:.3f} m/s{extra}"
+        )
+    lines.append(f"trajectory sha256 {s['trajectory_sha256']}")
+    return "\n".join(lines)
