@@ -38,11 +38,11 @@ class Gait:
 
 
 GAITS: dict[str, Gait] = {
-    "normal": Gait("normal", hip_height=0.62),
-    "crouch1": Gait("crouch1", hip_height=0.59),
+    "normal": Gait("normal", hip_height=0.60),
+    "crouch1": Gait("crouch1", hip_height=0.58),
     "crouch2": Gait("crouch2", hip_height=0.56),
-    "crouch3": Gait("crouch3", hip_height=0.53),
-    "crouch4": Gait("crouch4", hip_height=0.50),
+    "crouch3": Gait("crouch3", hip_height=0.54),
+    "crouch4": Gait("crouch4", hip_height=0.52),
 }
 GAIT_NAMES: tuple[str, ...] = tuple(GAITS)
 

@@ -209,12 +209,14 @@ def _delayed(a: np.ndarray, lag: int) -> np.ndarray:
 
 def detect_push(ep: Episode) -> int:
     """Tick of the push: the largest departure of the horizontal pelvis acceleration from the
-    same instant one gait cycle earlier (heel strikes repeat every cycle, a push does not)."""
+    same instant one gait cycle earlier (heel strikes repeat every cycle, a push does not),
+    searched from one cycle after the first single-support tick."""
     lag = _lag(ep)
     acc = ep.accel[:, :2]
     dev = np.linalg.norm(acc - _delayed(acc, lag), axis=1)
-    if len(acc) > lag + 1:
-        dev[:lag] = 0.0
+    start = walking_window(ep).start + lag  # the first cycle of walking has no walking cycle before it
+    if start < len(acc) - 1:
+        dev[:start] = 0.0
     else:
         dev = np.linalg.norm(acc, axis=1)
     return int(np.argmax(dev))

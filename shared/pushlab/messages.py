@@ -217,6 +217,16 @@ class CommandMsg:
     episode: str
     segment: int
     command: JointCommand
+    ctrl_us: float | None = None  # the controller's own time for this answer
+
+
+_STATE_NAMES = tuple(f.name for f in dataclass_fields(RobotState))
+_COMMAND_NAMES = tuple(f.name for f in dataclass_fields(JointCommand))
+
+
+def _shallow(obj: Any, names: tuple[str, ...]) -> dict:
+    """``to_dict()`` without ``asdict``'s deep copy (same JSON: the fields are lists of floats)."""
+    return {n: getattr(obj, n) for n in names}
 
 
 def encode_state(
@@ -224,7 +234,7 @@ def encode_state(
     origin: list[float] | None = None,
 ) -> bytes:
     body = {"episode": episode, "segment": segment, "origin": origin or [0.0, 0.0], "config": config}
-    return encode("state", {**body, **state.to_dict()}, robot)
+    return encode("state", {**body, **_shallow(state, _STATE_NAMES)}, robot)
 
 
 def decode_state(payload: Any) -> StateMsg:
@@ -242,8 +252,11 @@ def decode_state(payload: Any) -> StateMsg:
     )
 
 
-def encode_command(robot: str, episode: str, cmd: JointCommand, segment: int = 0) -> bytes:
-    return encode("command", {"episode": episode, "segment": segment, **cmd.to_dict()}, robot)
+def encode_command(robot: str, episode: str, cmd: JointCommand, segment: int = 0,
+                   **extra: Any) -> bytes:
+    """``extra`` (e.g. ``ctrl_us``, the controller's time for this answer) rides in the envelope."""
+    body = {"episode": episode, "segment": segment, **extra, **_shallow(cmd, _COMMAND_NAMES)}
+    return encode("command", body, robot)
 
 
 def decode_command(payload: Any) -> CommandMsg:
@@ -255,7 +268,9 @@ def decode_command(payload: Any) -> CommandMsg:
         cmd.validate()
     except ValueError as exc:
         raise DecodeError("bad_field", str(exc)) from None
-    return CommandMsg(obj["robot"], obj["episode"], obj["segment"], cmd)
+    ctrl_us = obj.get("ctrl_us")
+    return CommandMsg(obj["robot"], obj["episode"], obj["segment"], cmd,
+                      float(ctrl_us) if _num(ctrl_us) else None)
 
 
 # ----------------------------------------------------------------------------- sim streams

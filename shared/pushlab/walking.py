@@ -31,14 +31,14 @@ class WalkingOptions:
     """Switches of the walking controller (the feedback gains live in StabilizerGains)."""
 
     #: solve the swing leg against the measured trunk orientation (keeps the swing sole level)
-    swing_attitude: bool = True
+    swing_attitude: bool = False
     #: move the trunk so the whole-body COM (swing leg included) follows the pattern
     track_full_com: bool = False
     stabilize: bool = False
     #: mass (kg) of each leg lumped at its sole in the ZMP model (0: single-mass LIPM)
     foot_mass: float = 0.0
     #: time constant (s) of the trunk-to-COM offset learnt from the measured COM (0: off)
-    com_adapt_s: float = 1.0
+    com_adapt_s: float = 3.0
     gains: StabilizerGains = field(default_factory=StabilizerGains)
 
 

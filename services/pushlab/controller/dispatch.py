@@ -68,6 +68,7 @@ class Dispatcher:
 
     def on_state(self, key: str, payload: Any) -> tuple[str, bytes] | None:
         """Handle one sample of ``pushlab/<robot>/state``; return ``(robot, command bytes)`` to publish."""
+        t_in = time.perf_counter()
         try:
             robot, _ = keys.parse_robot_key(key)
         except ValueError:
@@ -104,10 +105,11 @@ class Dispatcher:
             log.warning("core of %s failed at seq %s: %s", robot, seq, exc)
             self.drops.add(key, "core_error")
             return None
-        stats.step_s_total += time.perf_counter() - t0
+        t1 = time.perf_counter()
+        stats.step_s_total += t1 - t0
         if not is_zero(msg.origin):
             cmd = unshift_command(cmd, msg.origin)
-        reply = encode_command(robot, msg.episode, cmd, msg.segment)
+        reply = encode_command(robot, msg.episode, cmd, msg.segment, ctrl_us=round((t1 - t_in) * 1e6, 1))
         slot.last_seq, slot.last_reply = seq, reply
         stats.commands += 1
         return robot, reply

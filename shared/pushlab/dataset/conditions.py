@@ -20,9 +20,9 @@ KINDS: tuple[str, ...] = ("gait", "push")
 class TrialSpace:
     """Ranges the conditions are drawn from (defaults: the issue's sweep)."""
 
-    speed_range: tuple[float, float] = (0.2, 0.35)  # m/s
-    gait_steps: int = 5
-    push_steps: int = 6
+    speed_range: tuple[float, float] = (0.2, 0.3)  # m/s
+    gait_steps: int = 4
+    push_steps: int = 5
     push_step_range: tuple[int, int] = (2, 3)  # the push lands during one of these steps (inclusive)
     direction_spread_deg: float = 20.0  # +- around "from behind"
     level_jitter: tuple[float, float] = (0.0, 1.0)  # fraction within the level's speed range

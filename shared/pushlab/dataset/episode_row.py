@@ -38,8 +38,8 @@ def _push_spec(PushSpec, trial: Trial):
     ball_speed = lvl.speed_min + trial.jitter * (lvl.speed_max - lvl.speed_min)
     kw: dict[str, Any] = {"level": trial.push_level, "time_s": push_time(trial), "angle_deg": trial.direction}
     fields = getattr(PushSpec, "__dataclass_fields__", {})
-    if "speed" in fields:
-        kw["speed"] = ball_speed
+    if "speed_mps" in fields:
+        kw["speed_mps"] = round(ball_speed, 4)
     return PushSpec(**kw)
 
 
@@ -56,7 +56,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     p = pushes[0] if pushes else {}
     t_push = p.get("time_s", p.get("t")) if p else None
     strategies = Counter(s for s in row["strategy_ticks"] if s in RECOVERY_STRATEGIES)
-    fallen = bool(summary.get("fallen", False))
+    fallen = bool(summary.get("fell", summary.get("fallen", False)))
     row.update(
         trial=trial.index,
         seed=trial.seed,
@@ -68,7 +68,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         config=config_json(cfg.to_dict()),
         push_level=trial.push_level or "none",
         region=region_label(log["t"], row["region_ticks"], t_push) if trial.kind == "push" else "none",
-        impulse=_num(p.get("impulse")),
+        impulse=_num(p.get("impulse_ns", p.get("impulse"))),
         push_time=_num(t_push),
         phase=trial.phase,
         direction=trial.direction,

@@ -50,13 +50,13 @@
           <joint name="left_hip_roll" axis="1 0 0" range="-25 35" actuatorfrcrange="-80 80"/>
           <inertial pos="0 0 0" mass="0.3" diaginertia="0.0004 0.0004 0.0004"/>
           <body name="left_thigh">
-            <joint name="left_hip_pitch" axis="0 1 0" range="-110 35" actuatorfrcrange="-80 80"/>
+            <joint name="left_hip_pitch" axis="0 1 0" range="-110 35" actuatorfrcrange="-120 120"/>
             <geom name="left_thigh" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.045" mass="2.0"/>
             <body name="left_shank" pos="0 0 -0.30">
-              <joint name="left_knee" axis="0 1 0" range="0 140" actuatorfrcrange="-100 100"/>
+              <joint name="left_knee" axis="0 1 0" range="0 140" actuatorfrcrange="-150 150"/>
               <geom name="left_shank" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.04" mass="1.2"/>
               <body name="left_ankle_link" pos="0 0 -0.30">
-                <joint name="left_ankle_pitch" axis="0 1 0" range="-55 45" actuatorfrcrange="-60 60"/>
+                <joint name="left_ankle_pitch" axis="0 1 0" range="-55 45" actuatorfrcrange="-80 80"/>
                 <inertial pos="0 0 0" mass="0.1" diaginertia="0.0001 0.0001 0.0001"/>
                 <body name="left_foot">
                   <joint name="left_ankle_roll" axis="1 0 0" range="-30 30" actuatorfrcrange="-40 40"/>
@@ -77,13 +77,13 @@
           <joint name="right_hip_roll" axis="1 0 0" range="-35 25" actuatorfrcrange="-80 80"/>
           <inertial pos="0 0 0" mass="0.3" diaginertia="0.0004 0.0004 0.0004"/>
           <body name="right_thigh">
-            <joint name="right_hip_pitch" axis="0 1 0" range="-110 35" actuatorfrcrange="-80 80"/>
+            <joint name="right_hip_pitch" axis="0 1 0" range="-110 35" actuatorfrcrange="-120 120"/>
             <geom name="right_thigh" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.045" mass="2.0"/>
             <body name="right_shank" pos="0 0 -0.30">
-              <joint name="right_knee" axis="0 1 0" range="0 140" actuatorfrcrange="-100 100"/>
+              <joint name="right_knee" axis="0 1 0" range="0 140" actuatorfrcrange="-150 150"/>
               <geom name="right_shank" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.04" mass="1.2"/>
               <body name="right_ankle_link" pos="0 0 -0.30">
-                <joint name="right_ankle_pitch" axis="0 1 0" range="-55 45" actuatorfrcrange="-60 60"/>
+                <joint name="right_ankle_pitch" axis="0 1 0" range="-55 45" actuatorfrcrange="-80 80"/>
                 <inertial pos="0 0 0" mass="0.1" diaginertia="0.0001 0.0001 0.0001"/>
                 <body name="right_foot">
                   <joint name="right_ankle_roll" axis="1 0 0" range="-30 30" actuatorfrcrange="-40 40"/>
