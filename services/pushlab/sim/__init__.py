@@ -1,0 +1,1 @@
+"""``pushlab serve sim``: the MuJoCo plant as a Zenoh service (no control law)."""

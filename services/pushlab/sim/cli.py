@@ -1,0 +1,38 @@
+"""``pushlab serve sim --robot ID``."""
+
+from __future__ import annotations
+
+import argparse
+
+from pushlab import keys
+from pushlab.zenoh_config import add_zenoh_args
+
+
+def register(sub, serve_sub) -> None:  # noqa: ARG001
+    p = serve_sub.add_parser("sim", help="run the MuJoCo sim worker of one robot over Zenoh")
+    p.add_argument("--robot", required=True, metavar="ID", help="robot id (one key chunk)")
+    p.add_argument("--bodies-hz", type=float, default=keys.BODIES_HZ,
+                   help=f"body poses rate in sim time (default {keys.BODIES_HZ:g}; 0 = off)")
+    p.add_argument("--lockstep-timeout", type=float, default=2.0, metavar="S",
+                   help="lockstep: degraded after this long without a command (default 2)")
+    p.add_argument("--deadline-misses", type=int, default=20, metavar="N",
+                   help="realtime: degraded after N consecutive deadline misses (default 20)")
+    p.add_argument("--give-up", type=float, default=60.0, metavar="S",
+                   help="end the episode after this long degraded (default 60)")
+    add_zenoh_args(p)
+    p.set_defaults(func=_serve)
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import logging
+
+    from pushlab.sim.run import Timing
+    from pushlab.sim.service import serve
+    from pushlab.zenoh_config import ZenohOptions
+    from pushlab.zenoh_loop import stop_on_signals
+
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    timing = Timing(lockstep_timeout_s=args.lockstep_timeout, degrade_after_misses=args.deadline_misses,
+                    give_up_s=args.give_up)
+    robot = keys.check_robot_id(args.robot)
+    return serve(ZenohOptions.from_args(args), robot, stop_on_signals(), timing, args.bodies_hz)

@@ -1,0 +1,170 @@
+"""A local stack on loopback (router + sim workers + controller as subprocesses), and
+``run_via_zenoh``: one episode through it, for ``pushlab walk --via-zenoh``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from pushlab import keys
+from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
+
+STOP_TIMEOUT_S = 5.0
+
+
+class Service:
+    """One ``pushlab serve ...`` subprocess; its first stdout line (JSON) says it is ready."""
+
+    def __init__(self, name: str, argv: Sequence[str], env: dict[str, str] | None = None,
+                 log_dir: str | None = None):
+        self.name = name
+        self.log_path = os.path.join(log_dir or tempfile.gettempdir(), f"pushlab-{name}-{os.getpid()}.log")
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
+        cmd = [sys.executable, "-m", "pushlab.cli", "serve", *argv]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self._log, env=env)
+        self._lines: queue.SimpleQueue[str] = queue.SimpleQueue()
+        threading.Thread(target=self._drain, daemon=True).start()
+        self.info: dict[str, Any] = {}
+
+    def _drain(self) -> None:
+        assert self.proc.stdout is not None
+        for raw in self.proc.stdout:
+            self._lines.put(raw.decode(errors="replace"))
+
+    def wait_ready(self, timeout: float = 30.0) -> dict:
+        try:
+            line = self._lines.get(timeout=timeout)
+        except queue.Empty:
+            raise RuntimeError(f"{self.name} did not start in {timeout} s:\n{self.log_tail()}") from None
+        self.info = json.loads(line)
+        return self.info
+
+    def log_tail(self, n: int = 20) -> str:
+        try:
+            with open(self.log_path, "rb") as f:
+                return b"".join(f.readlines()[-n:]).decode(errors="replace")
+        except OSError:
+            return ""
+
+    def stop(self, sig: int = signal.SIGTERM) -> int | None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._log.close()
+        return self.proc.returncode
+
+
+class LocalStack:
+    """Router on a free loopback port; sims and controller as peers connected to it."""
+
+    def __init__(self, robots: Sequence[str] = ("walker",), controller: bool = True,
+                 sim_args: Sequence[str] = (), log_dir: str | None = None):
+        self.robots = [keys.check_robot_id(r) for r in robots]
+        self.with_controller = controller
+        self.sim_args = list(sim_args)
+        self.log_dir = log_dir
+        self.port = free_port()
+        self.endpoint = loopback_endpoint(self.port)
+        self.services: dict[str, Service] = {}
+
+    def _start(self, name: str, argv: list[str]) -> Service:
+        svc = Service(name, argv, log_dir=self.log_dir)
+        self.services[name] = svc
+        return svc
+
+    def start_controller(self) -> Service:
+        return self._start("controller", ["controller", "--all", "--connect", self.endpoint])
+
+    def __enter__(self) -> LocalStack:
+        try:
+            self._start("router", ["router", "--listen", self.endpoint]).wait_ready()
+            pending = [self._start(f"sim-{r}", ["sim", "--robot", r, "--connect", self.endpoint,
+                                                *self.sim_args]) for r in self.robots]
+            if self.with_controller:
+                pending.append(self.start_controller())
+            for svc in pending:
+                svc.wait_ready()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        for name in [n for n in self.services if n != "router"] + ["router"]:
+            svc = self.services.pop(name, None)
+            if svc is not None:
+                svc.stop()
+
+    def client_options(self) -> ZenohOptions:
+        return ZenohOptions(mode="client", connect=[self.endpoint])
+
+
+def start_request(cfg: Any, clock: str = "lockstep") -> dict:
+    """The ``control/start`` request for an ``EpisodeConfig``."""
+    d = cfg.to_dict()
+    d["pushes"] = [{k: v for k, v in p.items() if v is not None} for p in d.get("pushes", [])]
+    return {**d, "clock": clock}
+
+
+def run_via_zenoh(cfg: Any, clock: str = "lockstep", robot: str = "walker", timeout_s: float = 300.0,
+                  log_dir: str | None = None) -> dict:
+    """Run ``cfg`` (an ``EpisodeConfig``) through router + sim + controller subprocesses on
+    loopback; return the episode summary the sim published (without ``schema`` / ``robot``)."""
+    import zenoh
+
+    with LocalStack([robot], log_dir=log_dir) as stack, zenoh.open(build_config(stack.client_options())) as s:
+        episodes: queue.SimpleQueue = queue.SimpleQueue()
+        sub = s.declare_subscriber(keys.episode_key(robot), episodes.put)
+        wait_for_tokens(s, [keys.sim_live_key(robot)], [keys.controller_live_selector()])
+        replies = list(s.get(keys.control_key(robot, "start"), payload=json.dumps(start_request(cfg, clock)),
+                             encoding=zenoh.Encoding.APPLICATION_JSON, timeout=30.0))
+        if not replies:
+            raise RuntimeError("the sim worker did not answer control/start")
+        rep = replies[0]
+        if rep.ok is None:
+            raise RuntimeError(f"control/start refused: {rep.err.payload.to_string()}")
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                sample = episodes.get(timeout=max(0.0, min(1.0, deadline - time.monotonic())))
+                break
+            except queue.Empty:
+                if time.monotonic() >= deadline:
+                    raise TimeoutError(f"no episode summary after {timeout_s} s") from None
+                dead = [n for n, svc in stack.services.items() if svc.proc.poll() is not None]
+                if dead:
+                    raise RuntimeError(f"{dead} exited:\n{stack.services[dead[0]].log_tail()}") from None
+        sub.undeclare()
+        summary = json.loads(sample.payload.to_bytes())
+    summary.pop("schema", None)
+    summary.pop("robot", None)
+    return summary
+
+
+def wait_for_tokens(session, exact: Sequence[str], selectors: Sequence[str] = (), timeout: float = 30.0) -> None:
+    """Block until each key in ``exact`` and at least one token under each selector is alive."""
+    deadline = time.monotonic() + timeout
+    for sel in [*exact, *selectors]:
+        while True:
+            if list(session.liveliness().get(sel, timeout=1.0)):
+                break
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f"no liveliness token on {sel} after {timeout} s")
+            time.sleep(0.05)

@@ -1,0 +1,200 @@
+"""One episode as the sim worker runs it: the plant, its clock, its segments and its counters.
+
+Pure bookkeeping, no Zenoh: the service loop (``service.py``) moves messages, this decides what
+the plant does with them. The safe posture while no controller answers:
+
+    joint targets ramp (smoothstep, ``HOLD_RAMP_S`` of sim time) from the last commanded targets
+    to the episode's initial standing posture (both soles flat under the hips), with the last
+    command's stiffness and damping (``HOLD_KP`` / ``HOLD_KD`` if there was none), zero velocity
+    and feed-forward, strategy ``"hold"``.
+
+When a controller returns, a new *segment* starts: its plan begins at the midpoint of the feet
+(``origin``) and walks the steps still to do.
+"""
+
+from __future__ import annotations
+
+import time
+import uuid
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from pushlab.robot import NUM_JOINTS
+from pushlab.sim.plant import Plant
+from pushlab.state import JointCommand, RobotState
+
+HOLD_RAMP_S = 0.3
+HOLD_KP = 3000.0
+HOLD_KD = 30.0
+
+
+@dataclass
+class Timing:
+    """Knobs of the clocks and of fault handling (seconds of wall time unless noted)."""
+
+    lockstep_timeout_s: float = 2.0  # lockstep: no command this long -> degraded
+    resend_s: float = 0.25  # lockstep: repeat the state this often while waiting
+    deadline_fraction: float = 0.8  # realtime: a command is late after this part of the period
+    degrade_after_misses: int = 20  # realtime: this many consecutive misses -> degraded
+    retry_s: float = 1.0  # degraded: try a present controller again this often
+    give_up_s: float = 60.0  # degraded this long -> the episode ends
+
+
+@dataclass
+class Run:
+    """A running episode."""
+
+    robot: str
+    config: dict  # EpisodeConfig.to_dict()
+    clock: str  # lockstep | realtime
+    plant: Plant
+    id: str = field(default_factory=lambda: uuid.uuid4().hex[:12])
+    mode: str = "waiting"  # waiting | running | degraded
+    segment: int = 0
+    origin: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    segment_config: dict = field(default_factory=dict)
+    steps_offset: int = 0
+    last_cmd: JointCommand | None = None
+    strategy: str | None = None
+    # counters
+    deadline_misses: int = 0
+    consecutive_misses: int = 0
+    late_commands: int = 0
+    resends: int = 0
+    handovers: int = 0
+    degraded_events: int = 0
+    degraded_s: float = 0.0
+    degraded_since: float | None = None
+    degrade_reason: str | None = None
+    last_attempt: float = 0.0
+    rtt_s: list[float] = field(default_factory=list)  # state sent -> its command taken
+    transport_s: list[float] = field(default_factory=list)  # the same minus the controller's time
+    pushes_published: int = 0
+    ticks: int = 0
+    phase_s: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0])  # see tick_us
+    wall_start: float = 0.0
+    sent_at: float = 0.0  # wall time the current state was (last) sent
+    next_tick: float = 0.0
+    hold_from: list[float] | None = None
+    hold_t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.segment_config = dict(self.config)
+
+    @property
+    def state(self) -> RobotState:
+        return self.plant.state
+
+    @property
+    def period(self) -> float:
+        return self.plant.dt
+
+    def steps_completed(self) -> int:
+        return 0 if self.last_cmd is None else self.last_cmd.steps_completed
+
+    # -- control from a controller ------------------------------------------------------------
+    def adopt(self, cmd: JointCommand) -> JointCommand:
+        """A controller's command in episode terms (steps counted over all segments)."""
+        if self.steps_offset:
+            cmd = replace(cmd, steps_completed=cmd.steps_completed + self.steps_offset)
+        self.last_cmd = cmd
+        self.consecutive_misses = 0
+        return cmd
+
+    def miss(self) -> JointCommand:
+        """Realtime deadline missed: hold the previous command (or the safe posture)."""
+        self.deadline_misses += 1
+        self.consecutive_misses += 1
+        return self.last_cmd if self.last_cmd is not None else self.safe_command()
+
+    # -- degraded -----------------------------------------------------------------------------
+    def degrade(self, reason: str, now: float) -> None:
+        self.mode = "degraded"
+        self.degraded_since = now
+        self.degrade_reason = reason
+        self.degraded_events += 1
+        self.last_attempt = now
+        self.hold_from = list(self.last_cmd.q_des) if self.last_cmd is not None else list(self.state.q)
+        self.hold_t0 = self.state.t
+
+    def safe_command(self) -> JointCommand:
+        stand = np.asarray(self.plant.stand_q)
+        start = np.asarray(self.hold_from if self.hold_from is not None else stand)
+        s = min(max((self.state.t - self.hold_t0) / HOLD_RAMP_S, 0.0), 1.0)
+        w = s * s * (3.0 - 2.0 * s)
+        q = start + (stand - start) * w
+        last = self.last_cmd
+        kp = last.kp if last is not None else [HOLD_KP] * NUM_JOINTS
+        kd = last.kd if last is not None else [HOLD_KD] * NUM_JOINTS
+        mid = self.feet_midpoint()
+        return JointCommand(
+            seq=self.state.seq, q_des=[float(v) for v in q], qd_des=[0.0] * NUM_JOINTS, kp=list(kp),
+            kd=list(kd), tau_ff=[0.0] * NUM_JOINTS, strategy="hold", zmp_ref=mid,
+            com_ref=[mid[0], mid[1], float(self.state.com[2])], support="double",
+            steps_completed=self.steps_completed(), done=False,
+        )
+
+    def feet_midpoint(self) -> list[float]:
+        (lx, ly, _), (rx, ry, _) = self.state.foot_pos
+        return [0.5 * (lx + rx), 0.5 * (ly + ry)]
+
+    def resume(self, now: float) -> None:
+        """Hand control to a controller again: a new segment from where the robot stands."""
+        done = self.steps_completed()
+        self.segment += 1
+        self.origin = self.feet_midpoint()
+        self.steps_offset = done
+        self.segment_config = {**self.config, "steps": max(int(self.config["steps"]) - done, 0)}
+        if self.degraded_since is not None:
+            self.degraded_s += now - self.degraded_since
+        self.degraded_since = None
+        self.mode = "running"
+        self.handovers += 1
+        self.consecutive_misses = 0
+        self.next_tick = now
+
+    def close_degraded(self, now: float) -> None:
+        if self.degraded_since is not None:
+            self.degraded_s += now - self.degraded_since
+            self.degraded_since = None
+
+    # -- reporting ----------------------------------------------------------------------------
+    def transport_summary(self) -> dict:
+        def pct(xs: list[float]) -> dict | None:
+            us = np.asarray(xs) * 1e6
+            if us.size == 0:
+                return None
+            return {"p50": float(np.percentile(us, 50)), "p99": float(np.percentile(us, 99)), "n": int(us.size)}
+
+        return {
+            "episode_id": self.id,
+            "clock": self.clock,
+            "deadline_misses": self.deadline_misses,
+            "late_commands": self.late_commands,
+            "resends": self.resends,
+            "degraded_events": self.degraded_events,
+            "degraded_s": round(self.degraded_s, 6),
+            "handovers": self.handovers,
+            "segments": self.segment + 1,
+            "control_rtt_us": pct(self.rtt_s),
+            "transport_rtt_us": pct(self.transport_s),
+            # mean wall time per tick of each phase of the sim loop
+            "tick_us": {
+                name: round(1e6 * v / max(self.ticks, 1), 1)
+                for name, v in zip(("send_state", "telemetry", "await_command", "step"), self.phase_s,
+                                   strict=True)
+            },
+        }
+
+    def status(self) -> dict:
+        return {
+            "episode": self.id, "clock": self.clock, "state": self.mode,
+            "health": "degraded" if self.mode == "degraded" else "ok",
+            "degraded": self.mode == "degraded", "degrade_reason": self.degrade_reason,
+            "segment": self.segment, "seq": self.state.seq, "t": self.state.t,
+            "deadline_misses": self.deadline_misses, "late_commands": self.late_commands,
+            "resends": self.resends, "handovers": self.handovers,
+            "degraded_s": self.degraded_s + (
+                time.perf_counter() - self.degraded_since if self.degraded_since is not None else 0.0
+            ),
+        }
