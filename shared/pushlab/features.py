@@ -7,10 +7,10 @@ push parameters are never read; the push instant is detected from the accelerome
 
 - gait: per classified joint (hip pitch, knee, ankle pitch, both legs) mean, range, std and peak
   velocity over the walking part (first to last single-support tick), plus COM height.
-- push / region: the push tick ``t0`` is where the pelvis acceleration departs most from the
-  same instant one gait cycle earlier; over ``[t0, t0 + POST_PUSH_S]`` per joint range, mean,
-  peak deviation from the unpushed gait (the same joint one cycle earlier), peak velocity and
-  settling time; ZMP excursion from its reference, region dwell fractions, accelerometer and
+- push / region: the push tick ``t0`` is the largest one-tick change of the sensed COM velocity;
+  over ``[t0, t0 + POST_PUSH_S]`` per joint range, mean, peak deviation from the unpushed gait
+  (the same joint one gait cycle earlier), peak velocity and settling time; the impact's COM
+  velocity change, ZMP excursion from its reference, region dwell fractions, accelerometer and
   gyro peaks, capture-point margin, COM velocity jump and drop; commanded gait and speed.
 """
 
@@ -31,6 +31,8 @@ TASK_LABEL: dict[str, str] = {"gait": "gait", "push": "push_level", "region": "r
 MIN_TICKS = 20
 POST_PUSH_S = 1.5
 SETTLE_THRESHOLD_RAD = 0.05
+DETECT_AFTER_S = 0.5
+IMPACT_TICKS = 6  # the COM velocity change of the impact is measured over this many ticks
 RAW_POINTS = 64  # samples per joint of the raw-trajectory reference
 #: One gait cycle (two steps); the same for every gait of ``pushlab.config``.
 CYCLE_S = 2.0 * GAITS["normal"].step_period
@@ -51,7 +53,9 @@ SENSED_FLOAT_COLUMNS: tuple[str, ...] = (
     *(c for cols in _VEC.values() for c in cols),
 )
 SENSED_STR_COLUMNS: tuple[str, ...] = ("region_ticks", "support_ticks")
-NAN_OK: frozenset[str] = frozenset({"zmp_x", "zmp_y"})
+#: NaN (or JSON null) is how the log says "no value": the ZMP without contact, the ZMP
+#: reference before the first command.
+NAN_OK: frozenset[str] = frozenset({"zmp_x", "zmp_y", "zmp_ref_x", "zmp_ref_y"})
 
 
 class EpisodeError(ValueError):
@@ -104,7 +108,7 @@ def parse_episode(row: Mapping[str, Any], need_command: bool = False) -> Episode
             raise EpisodeError(f"{name!r} has {len(a)} ticks, 't' has {n}")
         bad = ~np.isfinite(a)
         if name in NAN_OK:
-            bad &= ~np.isnan(a)  # NaN (or null) ZMP means no contact; inf is still wrong
+            bad &= ~np.isnan(a)  # NaN (or null) means "no value" here; inf is still wrong
         if bad.any():
             raise EpisodeError(f"{name!r} holds NaN or inf at tick {int(np.argmax(bad))}")
         cols[name] = a
@@ -182,6 +186,7 @@ PUSH_FEATURES: tuple[str, ...] = (
     *(f"{j}_{s}" for j in CLASSIFIED_JOINTS for s in _PUSH_JOINT_STATS),
     "zmp_excursion",
     *(f"dwell_{r}" for r in REGIONS),
+    "impact_dv",
     "accel_peak",
     "accel_peak_dev",
     "gyro_peak",
@@ -208,18 +213,19 @@ def _delayed(a: np.ndarray, lag: int) -> np.ndarray:
 
 
 def detect_push(ep: Episode) -> int:
-    """Tick of the push: the largest departure of the horizontal pelvis acceleration from the
-    same instant one gait cycle earlier (heel strikes repeat every cycle, a push does not),
-    searched from one cycle after the first single-support tick."""
-    lag = _lag(ep)
-    acc = ep.accel[:, :2]
-    dev = np.linalg.norm(acc - _delayed(acc, lag), axis=1)
-    start = walking_window(ep).start + lag  # the first cycle of walking has no walking cycle before it
-    if start < len(acc) - 1:
-        dev[:start] = 0.0
-    else:
-        dev = np.linalg.norm(acc, axis=1)
-    return int(np.argmax(dev))
+    """Tick of the push: the largest one-tick change of the horizontal COM velocity (a ball
+    impact changes it within a few milliseconds; walking changes it smoothly), after the first
+    ``DETECT_AFTER_S`` of the episode."""
+    v = ep.com_vel[:, :2]
+    dv = np.zeros(len(v))
+    dv[1:] = np.linalg.norm(np.diff(v, axis=0), axis=1)
+    dv[ep.t < ep.t[0] + DETECT_AFTER_S] = 0.0
+    return max(0, int(np.argmax(dv)) - 1)
+
+
+def _nanmax(a: np.ndarray) -> float:
+    a = a[np.isfinite(a)]
+    return float(a.max()) if len(a) else 0.0
 
 
 def push_features(ep: Episode) -> np.ndarray:
@@ -238,19 +244,20 @@ def push_features(ep: Episode) -> np.ndarray:
         [np.ptp(q, 0), q.mean(0), dev.max(0), np.abs(qd).max(0), settle], axis=1
     ).ravel()
     zerr = np.linalg.norm(ep.zmp[w] - ep.zmp_ref[w], axis=1)
-    zerr = zerr[np.isfinite(zerr)]
     dwell = [float(np.mean(ep.region[w] == r)) for r in REGIONS]
     acc_dev = np.linalg.norm(ep.accel[w, :2] - _delayed(ep.accel[:, :2], lag)[w], axis=1)
     vel_jump = np.linalg.norm(ep.com_vel[w, :2] - _delayed(ep.com_vel[:, :2], lag)[w], axis=1)
     z_before = _delayed(ep.com[:, 2], lag)[w]
     gait_onehot = [1.0 if ep.gait == g else 0.0 for g in GAIT_NAMES]
+    kb, ka = max(0, k0 - 1), min(len(ep.t) - 1, k0 + IMPACT_TICKS)
     extra = [
-        float(zerr.max()) if len(zerr) else 0.0,
+        _nanmax(zerr),
         *dwell,
+        float(np.linalg.norm(ep.com_vel[ka, :2] - ep.com_vel[kb, :2])),
         float(np.linalg.norm(ep.accel[w, :2], axis=1).max()),
         float(acc_dev.max()),
         float(np.linalg.norm(ep.gyro[w], axis=1).max()),
-        float(np.linalg.norm(ep.cp[w] - ep.zmp_ref[w], axis=1).max()),
+        _nanmax(np.linalg.norm(ep.cp[w] - ep.zmp_ref[w], axis=1)),
         float(vel_jump.max()),
         float(np.max(z_before - ep.com[w, 2])),
         float(ep.t[k0]),

@@ -18,14 +18,14 @@ from pushlab.robot import LEGS
 
 @dataclass
 class StabilizerGains:
-    ankle_damping: float = 4.0  # rad/s of ankle angle per metre of CoP error (double support)
-    ankle_damping_single: float = 0.0  # the same in single support
+    ankle_damping: float = 0.0  # rad/s of ankle angle per metre of CoP error (double support)
+    ankle_damping_single: float = 1.0  # the same in single support
     ankle_leak_s: float = 0.4  # time constant pulling the ankle offsets back to zero
     ankle_limit_rad: float = 0.15
-    force_diff: float = 2.0e-4  # m/s of height difference per newton of force-difference error
+    force_diff: float = 1.0e-4  # m/s of height difference per newton of force-difference error
     force_leak_s: float = 0.2
     force_limit_m: float = 0.02
-    trunk: float = 0.0  # rad of stance-hip correction per rad of trunk tilt
+    trunk: float = 0.5  # rad of stance-hip correction per rad of trunk tilt
 
 
 @dataclass

@@ -34,7 +34,7 @@ class WalkingOptions:
     swing_attitude: bool = False
     #: move the trunk so the whole-body COM (swing leg included) follows the pattern
     track_full_com: bool = False
-    stabilize: bool = False
+    stabilize: bool = True
     #: mass (kg) of each leg lumped at its sole in the ZMP model (0: single-mass LIPM)
     foot_mass: float = 0.0
     #: time constant (s) of the trunk-to-COM offset learnt from the measured COM (0: off)

@@ -45,7 +45,7 @@ def synthetic_row(index: int = 0, **kw) -> dict:
 
 
 def test_feature_vectors_match_names():
-    row = synthetic_row(spike_at=400)
+    row = synthetic_row(spike_at=500)
     for task in F.TASKS:
         x = F.episode_features(task, row)
         assert x.shape == (len(F.feature_names(task)),)
@@ -53,9 +53,9 @@ def test_feature_vectors_match_names():
 
 
 def test_push_detected_from_accelerometer_not_from_labels():
-    row = synthetic_row(spike_at=400)
+    row = synthetic_row(spike_at=500)
     ep = F.parse_episode(row)
-    assert abs(F.detect_push(ep) - 400) <= 1
+    assert abs(F.detect_push(ep) - 500) <= 1
     row2 = {k: v for k, v in row.items() if k not in ("push_level", "region", "push_time", "impulse")}
     np.testing.assert_array_equal(F.episode_features("push", row), F.episode_features("push", row2))
 
@@ -90,8 +90,10 @@ def test_region_rule():
     reg = ["cog_path"] * 4 + ["double_support_safe"] * 6
     assert region_label(t, reg, 0.0) == "double_support_safe"
     assert region_label(t, reg, None) == "double_support_safe"
-    assert region_label(t, reg[:3] + ["outside"] + reg[4:], 0.0) == "outside"
-    assert region_label(t, ["outside"] + reg[1:], 0.15) == "double_support_safe"  # before the push
+    assert region_label(t, reg[:3] + ["outside"] + reg[4:], 0.0) == "double_support_safe"  # a brush
+    assert region_label(t, ["outside"] * 7 + reg[7:], 0.0) == "outside"
+    assert region_label(t, reg, 0.5, fell=True) == "outside"  # fell within the window
+    assert region_label(t, reg, 0.0, fell=True) == "outside"
 
 
 def test_ranking_prefers_the_separating_feature():

@@ -1,9 +1,11 @@
 """Episode labels that are computed from the log (the region of the paper's Fig. 1).
 
 Region rule (documented in ``docs/classifier.md``): over the post-push window
-``[t_push, t_push + REGION_WINDOW_S]`` the per-tick ZMP regions of ``log["region"]`` are counted;
-if any tick is ``outside`` the label is ``outside``, else it is the safe region where the ZMP
-spent the most ticks (ties broken in ``REGIONS`` order). Without a push the whole episode counts.
+``[t_push, t_push + REGION_WINDOW_S]`` the per-tick ZMP regions of ``log["region"]`` are counted
+and the label is the region where the ZMP spent the most ticks (ties broken in ``REGIONS``
+order); a fall inside the window makes it ``outside``. "Outside if it ever leaves" is not used:
+the measured ZMP of an unpushed walk already touches the sole edge for a few ticks at every heel
+strike, so every episode would be ``outside``. Without a push the whole episode counts.
 """
 
 from __future__ import annotations
@@ -16,19 +18,18 @@ from pushlab.support import REGIONS
 #: Length of the post-push window that decides the region label, s.
 REGION_WINDOW_S = 1.0
 OUTSIDE = "outside"
-SAFE_REGIONS: tuple[str, ...] = tuple(r for r in REGIONS if r != OUTSIDE)
 
 
-def region_label(t: np.ndarray, region: Sequence[str], t_push: float | None) -> str:
-    """The Fig. 1 region of a (pushed) trajectory: ``outside`` if the ZMP ever leaves."""
+def region_label(t: np.ndarray, region: Sequence[str], t_push: float | None, fell: bool = False) -> str:
+    """The Fig. 1 region where the post-push ZMP dwelt most (``outside`` after a fall)."""
     t = np.asarray(t, dtype=float)
     reg = np.asarray(region, dtype=object)
     if t_push is not None:
-        m = (t >= t_push) & (t <= t_push + REGION_WINDOW_S)
-        reg = reg[m]
+        end = t_push + REGION_WINDOW_S
+        if fell and len(t) and t[-1] <= end:
+            return OUTSIDE
+        reg = reg[(t >= t_push) & (t <= end)]
     if len(reg) == 0:
         return OUTSIDE
-    if np.any(reg == OUTSIDE):
-        return OUTSIDE
-    counts = [int(np.sum(reg == r)) for r in SAFE_REGIONS]
-    return SAFE_REGIONS[int(np.argmax(counts))]
+    counts = [int(np.sum(reg == r)) for r in REGIONS]
+    return REGIONS[int(np.argmax(counts))]

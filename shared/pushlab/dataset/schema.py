@@ -39,8 +39,9 @@ STR_TICK_COLUMNS: dict[str, str] = {
     "strategy_ticks": "strategy",
 }
 TICK_COLUMNS: tuple[str, ...] = (*FLOAT_TICK_COLUMNS, *STR_TICK_COLUMNS)
-#: Per-tick float columns that may hold NaN (the ZMP without contact).
-NAN_OK_COLUMNS: frozenset[str] = frozenset({"zmp_x", "zmp_y"})
+#: Per-tick float columns that may hold NaN (the ZMP without contact, the reference before the
+#: first command); JSON carries them as null.
+NAN_OK_COLUMNS: frozenset[str] = frozenset({"zmp_x", "zmp_y", "zmp_ref_x", "zmp_ref_y"})
 
 #: Scalar columns: conditions (inputs) and labels / outcomes (never used as features).
 CONDITION_COLUMNS: tuple[str, ...] = (
