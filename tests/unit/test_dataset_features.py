@@ -21,15 +21,17 @@ def synthetic_log(seed: int = 0, spike_at: int | None = None) -> dict[str, np.nd
     w = 2 * np.pi / F.CYCLE_S
     q = 0.3 * np.sin(w * t)[:, None] * np.ones(12) + 0.01 * rng.standard_normal((T, 12))
     acc = np.tile([0.0, 0.0, 9.81], (T, 1)) + np.sin(w * t)[:, None]  # periodic "heel strikes"
-    if spike_at is not None:
+    com_vel = np.zeros((T, 3))
+    if spike_at is not None:  # a ball impact: an acceleration spike and a COM velocity step
         acc[spike_at : spike_at + 3, 0] += 50.0
+        com_vel[spike_at + 1 :, 0] += 0.3
     zmp = 0.01 * rng.standard_normal((T, 2))
     zmp[5] = np.nan  # no contact at one tick
     support = np.array(["left"] * T, dtype=object)
     support[:100] = "double"
     return {
         "t": t, "q": q, "qd": np.gradient(q, DT, axis=0), "zmp": zmp, "zmp_ref": np.zeros((T, 2)),
-        "com": np.c_[np.zeros((T, 2)), 0.6 * np.ones(T)], "com_vel": np.zeros((T, 3)),
+        "com": np.c_[np.zeros((T, 2)), 0.6 * np.ones(T)], "com_vel": com_vel,
         "capture_point": np.zeros((T, 2)), "accel": acc, "gyro": np.zeros((T, 3)),
         "region": np.array(["single_support_safe"] * T, dtype=object),
         "strategy": np.array(["walk"] * T, dtype=object), "support": support,
@@ -56,6 +58,7 @@ def test_push_detected_from_accelerometer_not_from_labels():
     row = synthetic_row(spike_at=500)
     ep = F.parse_episode(row)
     assert abs(F.detect_push(ep) - 500) <= 1
+    assert F.push_features(ep)[F.PUSH_FEATURES.index("impact_dv")] == pytest.approx(0.3)
     row2 = {k: v for k, v in row.items() if k not in ("push_level", "region", "push_time", "impulse")}
     np.testing.assert_array_equal(F.episode_features("push", row), F.episode_features("push", row2))
 
