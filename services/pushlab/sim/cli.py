@@ -19,6 +19,8 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
                    help="realtime: degraded after N consecutive deadline misses (default 20)")
     p.add_argument("--give-up", type=float, default=60.0, metavar="S",
                    help="end the episode after this long degraded (default 60)")
+    p.add_argument("--telemetry-drop", action="store_true",
+                   help="let zenoh drop joints/zmp/bodies under congestion instead of blocking the sim")
     add_zenoh_args(p)
     p.set_defaults(func=_serve)
 
@@ -35,4 +37,5 @@ def _serve(args: argparse.Namespace) -> int:
     timing = Timing(lockstep_timeout_s=args.lockstep_timeout, degrade_after_misses=args.deadline_misses,
                     give_up_s=args.give_up)
     robot = keys.check_robot_id(args.robot)
-    return serve(ZenohOptions.from_args(args), robot, stop_on_signals(), timing, args.bodies_hz)
+    return serve(ZenohOptions.from_args(args), robot, stop_on_signals(), timing, args.bodies_hz,
+                 args.telemetry_drop)

@@ -48,8 +48,9 @@ DROP = zenoh.CongestionControl.DROP
 
 class SimService:
     def __init__(self, session: zenoh.Session, robot: str, timing: Timing | None = None,
-                 bodies_hz: float = keys.BODIES_HZ):
+                 bodies_hz: float = keys.BODIES_HZ, telemetry_drop: bool = False):
         self.session = session
+        self.telemetry_drop = telemetry_drop  # joints / zmp / bodies: drop under congestion
         self.robot = keys.check_robot_id(robot)
         self.timing = timing or Timing()
         self.bodies_hz = bodies_hz
@@ -64,6 +65,7 @@ class SimService:
         self._last_status = 0.0
         self.idle_state = "idle"  # what status says between episodes: idle | finished
         self._ctrl_us: float | None = None
+        self._last_run_status: dict | None = None
         self._decl: list[Any] = []
 
     # -- declarations -------------------------------------------------------------------------
@@ -77,9 +79,10 @@ class SimService:
             return p
 
         self.p_state = pub(keys.STATE, express=True)
-        self.p_joints = pub(keys.JOINTS, DROP)
-        self.p_zmp = pub(keys.ZMP, DROP)
-        self.p_bodies = pub(keys.BODIES, DROP)
+        tele = DROP if self.telemetry_drop else BLOCK
+        self.p_joints = pub(keys.JOINTS, tele)
+        self.p_zmp = pub(keys.ZMP, tele)
+        self.p_bodies = pub(keys.BODIES, tele)
         self.p_push = pub(keys.PUSH)
         self.p_strategy = pub(keys.STRATEGY)
         self.p_episode = pub(keys.EPISODE)
@@ -192,13 +195,13 @@ class SimService:
         st = r.state
         r.plant.flush()  # measure and log this state while the controller computes
         if self.p_joints.matching_status.matching:
-            self.p_joints.put(encode("joints", joints_body(st, r.last_cmd), self.robot))
+            self.p_joints.put(encode("joints", {"episode": r.id, **joints_body(st, r.last_cmd)}, self.robot))
         if self.p_zmp.matching_status.matching:
             meas = r.plant.measurement().to_dict()
-            self.p_zmp.put(encode("zmp", zmp_body(st.seq, st.t, meas), self.robot))
+            self.p_zmp.put(encode("zmp", {"episode": r.id, **zmp_body(st.seq, st.t, meas)}, self.robot))
         every = max(1, round(r.plant.cfg.control_hz / self.bodies_hz)) if self.bodies_hz > 0 else 0
         if every and st.seq % every == 0 and self.p_bodies.matching_status.matching:
-            body = {"seq": st.seq, "t": st.t, "bodies": r.plant.body_poses()}
+            body = {"episode": r.id, "seq": st.seq, "t": st.t, "bodies": r.plant.body_poses()}
             self.p_bodies.put(encode("bodies", body, self.robot))
 
     def _await_command(self, r: Run, tick_start: float) -> JointCommand | None:
@@ -234,14 +237,15 @@ class SimService:
 
     def _apply(self, r: Run, cmd: JointCommand) -> None:
         if cmd.strategy != r.strategy:
-            body = {"seq": r.state.seq, "t": r.state.t, "strategy": cmd.strategy, "previous": r.strategy}
+            body = {"episode": r.id, "seq": r.state.seq, "t": r.state.t, "strategy": cmd.strategy,
+                    "previous": r.strategy}
             self.p_strategy.put(encode("strategy", body, self.robot))
             r.strategy = cmd.strategy
         r.plant.step(cmd)
         pushes = r.plant.pushes
         while r.pushes_published < len(pushes):
             rec = pushes[r.pushes_published].to_dict()
-            self.p_push.put(encode("push", {"seq": r.state.seq, **rec}, self.robot))
+            self.p_push.put(encode("push", {"episode": r.id, "seq": r.state.seq, **rec}, self.robot))
             r.pushes_published += 1
         if r.plant.finished():
             self._finish(r, "fell" if r.plant.fell else "done")
@@ -389,6 +393,7 @@ class SimService:
         r = self.run_
         self.run_ = None
         self.idle_state = "idle"
+        self._last_run_status = None
         self._publish_status()
         return {"reset": True, "episode": None if r is None else r.id}
 
@@ -400,9 +405,12 @@ class SimService:
     # -- end and status -----------------------------------------------------------------------
     def _finish(self, r: Run, reason: str) -> dict:
         r.close_degraded(time.perf_counter())
+        if reason in ("done", "fell"):
+            self._publish_telemetry(r)  # the final state, which no controller needs
         summary = r.plant.summary({**r.transport_summary(), "end_reason": reason})
         self.p_episode.put(encode("episode", summary, self.robot))
         self.last_summary = summary
+        self._last_run_status = r.status()
         self.run_ = None
         self.idle_state = "finished"
         log.info("sim %s: episode %s ended (%s)", self.robot, r.id, reason)
@@ -423,14 +431,18 @@ class SimService:
         }
         if r is not None:
             body.update(r.status())
+        elif self._last_run_status is not None:  # the counters of the episode that ended
+            body.update({**self._last_run_status, "state": body["state"], "health": "ok", "degraded": False})
+        else:
+            body.update({"deadline_misses": 0, "late_commands": 0})
         self._last_status = time.perf_counter()
         self.p_status.put(encode("status", body, self.robot))
 
 
 def serve(opts: ZenohOptions, robot: str, stop: threading.Event, timing: Timing | None = None,
-          bodies_hz: float = keys.BODIES_HZ) -> int:
+          bodies_hz: float = keys.BODIES_HZ, telemetry_drop: bool = False) -> int:
     with zenoh.open(build_config(opts)) as session:
-        svc = SimService(session, robot, timing, bodies_hz)
+        svc = SimService(session, robot, timing, bodies_hz, telemetry_drop)
         svc.declare()
         try:
             svc.run(stop)

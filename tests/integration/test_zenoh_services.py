@@ -1,0 +1,225 @@
+"""The Zenoh services as separate processes on loopback, driven only through Zenoh.
+
+The client here uses plain ``zenoh`` and ``json`` (see ``zenoh_client.py``); the in-process
+reference comes from ``pushlab walk --json`` in a subprocess.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import pytest
+import zenoh
+from zenoh_client import Collector, Stack, client_config, query, wait_token, walk_in_process
+
+pytestmark = pytest.mark.timeout(180)
+
+R = "r1"
+PUSHED = {"gait": "normal", "steps": 4, "seed": 1, "pushes": [{"level": "medium", "time_s": 1.5, "angle_deg": 10}]}
+PUSHED_ARGS = ("--gait", "normal", "--steps", "4", "--seed", "1", "--push", "medium@1.5:10")
+STATE_FIELDS = {"seq", "t", "q", "qd", "base_pos", "base_quat", "base_linvel", "base_angvel", "accel", "gyro",
+                "com", "com_vel", "foot_force", "foot_pos", "foot_yaw", "zmp", "foot_cop"}
+WALK_FIELDS = {"fell", "steps_completed", "sim_time_s", "wall_time_s", "distance_m", "zmp_in_support_ratio",
+               "zmp_margin_min_m", "zmp_tracking_rms_m", "pushes", "trajectory_sha256"}
+
+
+@pytest.fixture(scope="module")
+def reference() -> dict:
+    return walk_in_process(*PUSHED_ARGS)
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    st = Stack(str(tmp_path_factory.mktemp("zenoh-one")))
+    st.router()
+    sim = st.sim(R)
+    ctl = st.controller()
+    sim.ready()
+    ctl.ready()
+    with zenoh.open(client_config(st.port)) as session:
+        col = Collector()
+        sub = session.declare_subscriber(f"pushlab/{R}/**", col)
+        wait_token(session, f"pushlab/@live/sim/{R}")
+        wait_token(session, "pushlab/@live/controller/**")
+        yield st, session, col
+        sub.undeclare()
+    codes = st.close()
+    assert codes == {"sim-r1": 0, "controller": 0, "router": 0}, codes  # SIGTERM: clean exit
+
+
+def start(session, robot: str, request: dict) -> str:
+    replies = query(session, f"pushlab/{robot}/control/start", json.dumps(request))
+    assert len(replies) == 1
+    ok, body = replies[0]
+    assert ok, body
+    assert body["schema"] == "pushlab.reply/1" and body["ok"] is True and body["verb"] == "start"
+    return body["episode"]
+
+
+def episode_of(col: Collector, robot: str, episode: str, timeout: float = 90.0) -> dict:
+    m = col.wait_for(lambda m: m.key == f"pushlab/{robot}/episode" and m.obj.get("episode_id") == episode,
+                     timeout, f"episode summary of {episode}")
+    return m.obj
+
+
+def of_episode(col: Collector, stream: str, episode: str) -> list[dict]:
+    return [m.obj for m in col.on(stream) if m.obj and m.obj.get("episode") == episode]
+
+
+def test_lockstep_pushed_episode_matches_in_process_and_streams_are_documented(stack, reference):
+    _, session, col = stack
+    ep = start(session, R, {**PUSHED, "clock": "lockstep"})
+    summary = episode_of(col, R, ep)
+
+    # the same episode as in-process, bit for bit
+    assert summary["trajectory_sha256"] == reference["trajectory_sha256"]
+    for k, v in reference.items():
+        if k != "wall_time_s":
+            assert summary[k] == v, k
+    assert set(summary) >= WALK_FIELDS
+    assert summary["schema"] == "pushlab.episode/1" and summary["robot"] == R
+    assert summary["clock"] == "lockstep" and summary["deadline_misses"] == 0
+    assert summary["end_reason"] == "done" and summary["handovers"] == 0
+    assert summary["pushes"] and summary["pushes"][0]["level"] == "medium"
+
+    ticks = round(summary["sim_time_s"] * 200)
+    states = of_episode(col, "state", ep)
+    assert [s["seq"] for s in states] == list(range(ticks))  # one state per tick, in order
+    for s in states[:: max(1, len(states) // 20)]:
+        assert set(s) >= STATE_FIELDS and s["schema"] == "pushlab.state/1" and s["robot"] == R
+        assert len(s["q"]) == 12 and math.isclose(s["t"], s["seq"] / 200, abs_tol=1e-9)
+    commands = [m.obj for m in col.on("command") if m.obj and m.obj.get("episode") == ep]
+    assert sorted(c["seq"] for c in commands) == list(range(ticks))  # each state answered once
+    assert all(len(c["q_des"]) == 12 and c["schema"] == "pushlab.command/1" for c in commands)
+
+    joints = of_episode(col, "joints", ep)
+    assert [j["seq"] for j in joints] == list(range(ticks + 1))
+    assert len(joints[0]["names"]) == 12 and "left_knee" in joints[0]["names"]
+    assert all(len(j["q"]) == 12 and len(j["qd"]) == 12 for j in joints)
+    zmp = of_episode(col, "zmp", ep)
+    assert [z["seq"] for z in zmp] == list(range(ticks + 1))
+    for z in zmp[::50]:
+        assert {"zmp", "zmp_ref", "support_polygon", "region", "margin", "capture_point", "com"} <= set(z)
+    bodies = of_episode(col, "bodies", ep)
+    assert len(bodies) == ticks // 4 + 1  # 50 Hz of sim time at 200 Hz control
+    pose = bodies[0]["bodies"]["trunk"]
+    assert len(pose["pos"]) == 3 and len(pose["quat"]) == 4
+
+    pushes = of_episode(col, "push", ep)
+    assert len(pushes) == 1
+    p = pushes[0]
+    assert p["level"] == "medium" and p["angle_deg"] == 10 and p["impulse_ns"] > 0 and p["delta_v_mps"] > 0
+    assert p == {**summary["pushes"][0], "schema": "pushlab.push/1", "robot": R, "episode": ep, "seq": p["seq"]}
+    strategies = of_episode(col, "strategy", ep)
+    assert strategies and strategies[0]["previous"] is None and strategies[0]["strategy"]
+
+    # every message is JSON with the application/json encoding and a schema
+    for m in col.msgs:
+        if m.obj is not None and m.obj.get("episode") == ep:
+            assert m.encoding.startswith("application/json"), m.key
+            assert m.obj["schema"].startswith("pushlab.")
+    statuses = [m.obj for m in col.on("status") if m.obj and m.obj.get("role") == "sim"]
+    assert statuses and {"state", "health", "deadline_misses", "dropped", "controller"} <= set(statuses[-1])
+
+
+def test_model_queryable(stack):
+    _, session, _ = stack
+    [(ok, body)] = query(session, f"pushlab/{R}/model")
+    assert ok and body["schema"] == "pushlab.model/1" and body["format"] == "mjcf"
+    assert "<mujoco" in body["xml"] and len(body["joint_names"]) == 12
+
+
+def test_realtime_clock_is_paced_to_wall_time(stack):
+    _, session, col = stack
+    ep = start(session, R, {"gait": "normal", "steps": 1, "clock": "realtime"})
+    summary = episode_of(col, R, ep, timeout=30)
+    assert summary["clock"] == "realtime" and summary["end_reason"] == "done"
+    assert isinstance(summary["deadline_misses"], int) and summary["deadline_misses"] >= 0
+    walls = [m.wall for m in col.on("joints") if m.obj and m.obj.get("episode") == ep]
+    sim_t = [m.obj["t"] for m in col.on("joints") if m.obj and m.obj.get("episode") == ep]
+    rate = (len(walls) - 1) / (walls[-1] - walls[0])
+    assert 150 < rate < 230, rate  # the control rate, 200 Hz, in wall time
+    assert 0.8 < (sim_t[-1] - sim_t[0]) / (walls[-1] - walls[0]) < 1.15
+    status = [m.obj for m in col.on("status") if m.obj and m.obj.get("episode") == ep]
+    assert status and all("deadline_misses" in s for s in status)
+
+
+def test_bad_requests_are_refused_with_reasons(stack):
+    _, session, _ = stack
+    cases = {
+        "start": [b"not json", b"[1]", b"{}", b'{"gait": "moonwalk"}', b'{"gait": "normal", "steps": -1}',
+                  b'{"gait": "normal", "clock": "sundial"}', b'{"gait": "normal", "speed": 9}'],
+        "push": [b"\xff\xfe", b'{"level": "cosmic"}', b'{"level": "low"}'],  # the last: no episode runs
+        "stop": [b"garbage", b'{"now": true}'],
+        "reset": [b"{{", b'{"hard": 1}'],
+        "bogus": [b"{}"],
+    }
+    for verb, payloads in cases.items():
+        for payload in payloads:
+            replies = query(session, f"pushlab/{R}/control/{verb}", payload)
+            assert len(replies) == 1, (verb, payload)
+            ok, body = replies[0]
+            assert not ok and body["ok"] is False and body["error"], (verb, payload, body)
+    [(ok, body)] = query(session, f"pushlab/{R}/control/start", b'{"gait": "normal", "steps": 0, "speed": 9}')
+    assert not ok and "speed" in body["error"]
+
+
+def test_garbage_on_every_key_changes_nothing(stack, reference):
+    st, session, col = stack
+    ep = start(session, R, {**PUSHED, "clock": "lockstep"})
+    col.wait_for(lambda m: m.key.endswith("/state") and m.obj.get("episode") == ep and m.obj["seq"] >= 50, 30)
+    streams = ["state", "joints", "zmp", "push", "command", "strategy", "episode", "status", "bodies", "model"]
+    garbage = [b"\x00\xffnot json", b"[1, 2, 3]", b'"a string"', b"{}", b'{"schema": 7}']
+    sent = 0
+    for stream in streams:
+        for g in [*garbage, json.dumps({"schema": f"pushlab.{stream}/1"}).encode(),
+                  json.dumps({"schema": f"pushlab.{stream}/99", "robot": R}).encode()]:
+            session.put(f"pushlab/{R}/{stream}", g, encoding=zenoh.Encoding.APPLICATION_JSON)
+            sent += stream in ("state", "command")
+    # well-formed but wrong: a command of another episode, a state with bad types
+    session.put(f"pushlab/{R}/command", json.dumps({
+        "schema": "pushlab.command/1", "robot": R, "episode": "not-this-one", "segment": 0, "seq": 1,
+        "q_des": [0.0] * 12, "qd_des": [0.0] * 12, "kp": [1.0] * 12, "kd": [0.1] * 12, "tau_ff": [0.0] * 12,
+        "strategy": "walk", "zmp_ref": [0.0, 0.0], "com_ref": [0.0, 0.0, 0.5], "support": "double",
+        "steps_completed": 0, "done": True}))
+    session.put(f"pushlab/{R}/state", json.dumps({
+        "schema": "pushlab.state/1", "robot": R, "episode": ep, "segment": 0, "origin": [0, 0], "config": {},
+        **{f: "x" for f in STATE_FIELDS}}))
+    session.put("pushlab/_not_a_robot/state", b"{}")
+    for verb in ("start", "push", "stop", "reset"):
+        for g in (b"\x00\xff", b"[]", b'{"x": 1}'):
+            [(ok, body)] = query(session, f"pushlab/{R}/control/{verb}", g)
+            assert not ok and body["error"]
+    summary = episode_of(col, R, ep)
+    assert summary["trajectory_sha256"] == reference["trajectory_sha256"]  # nothing leaked in
+    assert all(p.alive() for p in st.procs.values())
+
+    def latest(role):
+        return col.wait_for(lambda m: m.key == f"pushlab/{R}/status" and m.obj.get("role") == role
+                            and m.wall > time.monotonic() - 0.1, 5, f"{role} status").obj
+
+    sim_drops = latest("sim")["dropped"]["by_key"]
+    assert sum(sim_drops[f"pushlab/{R}/command"].values()) >= sent // 2 + 1
+    assert sim_drops[f"pushlab/{R}/command"]["stale"] >= 1
+    assert sum(sim_drops[f"pushlab/{R}/control/start"].values()) >= 3
+    ctl = latest("controller")
+    ctl_drops = ctl["dropped"]["by_key"]
+    assert sum(ctl_drops[f"pushlab/{R}/state"].values()) >= sent // 2 + 1
+    assert ctl_drops[f"pushlab/{R}/state"]["bad_field"] >= 1
+    assert ctl_drops["pushlab/_not_a_robot/state"]["bad_key"] == 1
+
+
+def test_start_while_running_is_refused_and_stop_ends_the_episode(stack):
+    _, session, col = stack
+    ep = start(session, R, {"gait": "normal", "steps": 20, "clock": "realtime"})
+    [(ok, body)] = query(session, f"pushlab/{R}/control/start", json.dumps({"gait": "normal"}))
+    assert not ok and "running" in body["error"]
+    [(ok, body)] = query(session, f"pushlab/{R}/control/push", json.dumps({"level": "low", "angle_deg": 90}))
+    assert ok and body["push"]["level"] == "low"
+    [(ok, body)] = query(session, f"pushlab/{R}/control/stop", b"")
+    assert ok and body["stopped"] is True and body["summary"]["end_reason"] == "stopped"
+    assert episode_of(col, R, ep, timeout=10)["end_reason"] == "stopped"
+    [(ok, body)] = query(session, f"pushlab/{R}/control/reset")
+    assert ok and body["reset"] is True
