@@ -30,6 +30,8 @@ TASKS: tuple[str, ...] = ("gait", "push", "region")
 TASK_LABEL: dict[str, str] = {"gait": "gait", "push": "push_level", "region": "region"}
 MIN_TICKS = 20
 POST_PUSH_S = 1.5
+#: The window after the push over which the region label and the dwell features are counted.
+REGION_WINDOW_S = 1.0
 SETTLE_THRESHOLD_RAD = 0.05
 DETECT_AFTER_S = 0.5
 IMPACT_TICKS = 6  # the COM velocity change of the impact is measured over this many ticks
@@ -193,6 +195,7 @@ PUSH_FEATURES: tuple[str, ...] = (
     "cp_margin",
     "com_vel_jump",
     "com_z_drop",
+    "logged_after_push_s",
     "push_time_detected",
     "speed",
     *(f"gait_{g}" for g in GAIT_NAMES),
@@ -244,7 +247,8 @@ def push_features(ep: Episode) -> np.ndarray:
         [np.ptp(q, 0), q.mean(0), dev.max(0), np.abs(qd).max(0), settle], axis=1
     ).ravel()
     zerr = np.linalg.norm(ep.zmp[w] - ep.zmp_ref[w], axis=1)
-    dwell = [float(np.mean(ep.region[w] == r)) for r in REGIONS]
+    wr = ep.region[(ep.t >= ep.t[k0]) & (ep.t <= ep.t[k0] + REGION_WINDOW_S)]
+    dwell = [float(np.mean(wr == r)) for r in REGIONS]
     acc_dev = np.linalg.norm(ep.accel[w, :2] - _delayed(ep.accel[:, :2], lag)[w], axis=1)
     vel_jump = np.linalg.norm(ep.com_vel[w, :2] - _delayed(ep.com_vel[:, :2], lag)[w], axis=1)
     z_before = _delayed(ep.com[:, 2], lag)[w]
@@ -260,6 +264,7 @@ def push_features(ep: Episode) -> np.ndarray:
         _nanmax(np.linalg.norm(ep.cp[w] - ep.zmp_ref[w], axis=1)),
         float(vel_jump.max()),
         float(np.max(z_before - ep.com[w, 2])),
+        min(float(ep.t[-1] - ep.t[k0]), POST_PUSH_S),  # short when the episode ended in a fall
         float(ep.t[k0]),
         float(ep.speed or 0.0),
         *gait_onehot,

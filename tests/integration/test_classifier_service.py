@@ -131,8 +131,10 @@ def test_held_out_episodes_over_rest(server, data, task, kind):
     assert abs(acc - trained["metrics"]["held_out"]["accuracy"]) < 1e-9  # server == training evaluation
     if task in FLOORS:
         assert acc >= FLOORS[task], (task, acc, trained["metrics"]["held_out"]["confusion"])
+    info = httpx.get(f"{server.url}/v1/models/{trained['id']}").json()
+    assert info["features"] == trained["features"]
     for p in preds:
-        assert len(p["distances"]) == len(trained["metrics"]["held_out"]["confusion"])
+        assert len(p["distances"]) == len(info["cluster_labels"]) and p["label"] in info["cluster_labels"]
         assert p["margin"] >= 0
 
 

@@ -36,9 +36,10 @@ def _log_points(rec, rr, path: str, p: np.ndarray, color_idx, text: list[str]) -
 
 def _log_confusion(rec, rr, model: Model, conf: np.ndarray, held: dict) -> None:
     rec.log("confusion", rr.Tensor(conf.astype(np.float32), dim_names=("true", "predicted")))
-    rows = ["| true \\ predicted | " + " | ".join(model.labels) + " |"]
-    rows.append("|---" * (len(model.labels) + 1) + "|")
-    for lab, r in zip(model.labels, conf, strict=True):
+    classes = held.get("classes", model.labels)
+    rows = ["| true \\ predicted | " + " | ".join(classes) + " |"]
+    rows.append("|---" * (len(classes) + 1) + "|")
+    for lab, r in zip(classes, conf, strict=True):
         rows.append(f"| {lab} | " + " | ".join(str(int(v)) for v in r) + " |")
     text = (
         f"# {model.id}\n\nheld-out accuracy {held['accuracy']:.3f}, ARI {held['ari']:.3f}, "

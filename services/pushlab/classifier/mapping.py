@@ -9,11 +9,12 @@ from scipy.optimize import linear_sum_assignment
 
 
 def contingency(clusters: np.ndarray, y: np.ndarray, n_clusters: int, labels: Sequence[str]) -> np.ndarray:
-    """Counts (n_clusters, n_labels) of each label in each cluster."""
+    """Counts (n_clusters, n_labels) of each label in each cluster (other labels ignored)."""
     idx = {lab: i for i, lab in enumerate(labels)}
     c = np.zeros((n_clusters, len(labels)), dtype=np.int64)
     for k, lab in zip(clusters, y, strict=True):
-        c[int(k), idx[lab]] += 1
+        if lab in idx:
+            c[int(k), idx[lab]] += 1
     return c
 
 

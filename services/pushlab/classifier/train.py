@@ -23,6 +23,9 @@ from pushlab.classifier.store import FIGURES, ModelStore
 from pushlab.dataset import store as dstore
 
 TEST_EVERY = 4
+#: A class needs this share of the training rows (and 2 rows) to get a cluster: K-means cannot
+#: give a cluster to one or two points. Held-out rows of a class without one count as errors.
+MIN_CLASS_FRACTION = 0.1
 K_CANDIDATES: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 24)
 N_INIT = 10
 
@@ -31,6 +34,13 @@ N_INIT = 10
 class Split:
     train: list[dict]
     test: list[dict]
+
+
+def clustered_classes(y: np.ndarray, min_fraction: float = MIN_CLASS_FRACTION) -> list[str]:
+    """The classes frequent enough in the training split to be given a cluster."""
+    values, counts = np.unique(np.asarray(y, dtype=str), return_counts=True)
+    need = max(2, int(np.ceil(min_fraction * len(y))))
+    return [str(v) for v, c in zip(values, counts, strict=True) if c >= need]
 
 
 def split_by_seed(rows: list[dict], label: str, every: int = TEST_EVERY) -> Split:
@@ -89,6 +99,16 @@ def _reference_kmeans(Xtr, ytr, Xte, yte, labels, seed, scaled: bool) -> dict:
     return out
 
 
+def _joint_only(Xtr, ytr, Xte, yte, labels, names, ranking, seed) -> dict:
+    """The same selection restricted to the hip / knee / ankle statistics (the paper's joints)."""
+    cols = np.array([i for i, n in enumerate(names) if n.split("_")[0] in ("left", "right")])
+    _, idx, _ = choose_features(Xtr[:, cols], ytr, labels, ranking, seed)
+    sel = cols[idx]
+    out = _reference_kmeans(Xtr[:, sel], ytr, Xte[:, sel], yte, labels, seed, scaled=True)
+    out["features"] = [names[i] for i in sel]
+    return out
+
+
 def _reference_logreg(Xtr, ytr, Xte, yte, labels) -> dict:
     from sklearn.linear_model import LogisticRegression
     from sklearn.pipeline import make_pipeline
@@ -122,7 +142,8 @@ def train(
     if not split.train or not split.test:
         raise ValueError("need training and held-out episodes (dataset too small?)")
     ytr, yte = F.labels(task, split.train), F.labels(task, split.test)
-    labels = sorted(set(ytr.tolist()))
+    labels = clustered_classes(ytr)
+    every_class = sorted(set(ytr.tolist()) | set(yte.tolist()))
     if len(labels) < 2:
         raise ValueError(f"the training split holds one {label_col} class only: {labels}")
     Xtr, Xte = F.feature_matrix(task, split.train), F.feature_matrix(task, split.test)
@@ -150,10 +171,12 @@ def train(
     )
     pred = model.predict(Xte)
     Zte = (Xte[:, idx] - mean) / scale
-    held = scores(yte, pred["label"], pred["cluster"], Zte, labels)
+    held = scores(yte, pred["label"], pred["cluster"], Zte, every_class) | {"classes": every_class}
     Rtr, Rte = F.raw_matrix(split.train), F.raw_matrix(split.test)
     model.metrics = {
         "held_out": held,
+        "classes": every_class,
+        "class_counts_train": {c: int(np.sum(ytr == c)) for c in every_class},
         "train_accuracy": train_acc,
         "n_train": len(split.train),
         "n_test": len(split.test),
@@ -165,6 +188,7 @@ def train(
         "references": {
             "kmeans_raw_trajectories": _reference_kmeans(Rtr, ytr, Rte, yte, labels, seed, scaled=False),
             "kmeans_all_features": _reference_kmeans(Xtr, ytr, Xte, yte, labels, seed, scaled=True),
+            "kmeans_joint_features": _joint_only(Xtr, ytr, Xte, yte, labels, names, ranking, seed),
             "logistic_regression": _reference_logreg(Xtr, ytr, Xte, yte, labels),
             "paper_kmeans": 0.60275,
             "semwal_2017_deep": 0.8928,

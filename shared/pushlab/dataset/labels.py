@@ -13,10 +13,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from pushlab.features import REGION_WINDOW_S
 from pushlab.support import REGIONS
 
-#: Length of the post-push window that decides the region label, s.
-REGION_WINDOW_S = 1.0
 OUTSIDE = "outside"
 
 
