@@ -124,6 +124,9 @@ def plan_walk(
     swing = first_swing
     stance = other(swing)
     t = SETTLE_S
+    if steps == 0:
+        phases.append(Phase("double", t, t + STAND_AFTER_S, mid, mid))
+        return FootstepPlan(phases)
     phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[stance].copy()))
     t += FIRST_SHIFT_S
     for i in range(steps):
@@ -155,8 +158,6 @@ def plan_walk(
             phases.append(Phase("double", t, t + t_ds, feet[stance].copy(), target.copy()))
             t += t_ds
         swing = stance
-    if steps == 0:
-        phases.append(Phase("double", t, t + STAND_AFTER_S, mid, mid))
     return FootstepPlan(phases)
 
 

@@ -35,6 +35,10 @@ class StabilizerOutput:
     foot_dz: dict[str, float]
 
 
+def _clip(x: float, limit: float) -> float:
+    return min(limit, max(-limit, float(x)))
+
+
 @dataclass
 class Stabilizer:
     gains: StabilizerGains = field(default_factory=StabilizerGains)
@@ -61,15 +65,15 @@ class Stabilizer:
                 k = g.ankle_damping if double_support else g.ankle_damping_single
                 dp += k * ex  # toe down moves the CoP forward
                 dr -= k * ey  # right edge down moves the CoP to the right
-            self.pitch[leg] = float(np.clip(self.pitch[leg] + dp * dt, -g.ankle_limit_rad, g.ankle_limit_rad))
-            self.roll[leg] = float(np.clip(self.roll[leg] + dr * dt, -g.ankle_limit_rad, g.ankle_limit_rad))
+            self.pitch[leg] = _clip(self.pitch[leg] + dp * dt, g.ankle_limit_rad)
+            self.roll[leg] = _clip(self.roll[leg] + dr * dt, g.ankle_limit_rad)
         ddz = -self.dz / g.force_leak_s
         if double_support:
             total = foot_force[0] + foot_force[1]
             diff_ref = (2.0 * share_left - 1.0) * total
             diff = foot_force[0] - foot_force[1]
             ddz += g.force_diff * (diff - diff_ref)  # the overloaded sole goes up
-        self.dz = float(np.clip(self.dz + ddz * dt, -g.force_limit_m, g.force_limit_m))
+        self.dz = _clip(self.dz + ddz * dt, g.force_limit_m)
         return StabilizerOutput(
             ankle_pitch=dict(self.pitch),
             ankle_roll=dict(self.roll),

@@ -6,77 +6,87 @@ Regions of a measured ZMP (the paper's dark grey, light grey and green line):
   the sole centres (the green line the COG should travel along between the feet);
 - ``double_support_safe``: both feet in contact and the ZMP elsewhere inside the shrunk hull;
 - ``outside``: no contact, or the ZMP outside the shrunk support polygon.
+
+Polygons are tuples of (x, y) points, counter-clockwise. This runs every control tick on at most
+eight points, so it is plain Python: a library call (qhull) costs more in overhead than the work.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import math
+from collections.abc import Sequence
+
 from pushlab.config import COG_PATH_BAND_M, SAFE_MARGIN_M
-from scipy.spatial import ConvexHull
 
 REGIONS: tuple[str, ...] = ("single_support_safe", "double_support_safe", "cog_path", "outside")
+Point = tuple[float, float]
+Sole = tuple[Sequence[float], float]  # (centre x, y[, z]), yaw
 
 
-def sole_corners(center: np.ndarray, yaw: float, half_length: float, half_width: float) -> np.ndarray:
-    """The four ground corners (4, 2) of a sole rectangle, counter-clockwise."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    local = np.array(
-        [
-            [half_length, half_width],
-            [-half_length, half_width],
-            [-half_length, -half_width],
-            [half_length, -half_width],
-        ]
-    )
-    rot = np.array([[c, -s], [s, c]])
-    return local @ rot.T + np.asarray(center[:2])
+def sole_corners(center: Sequence[float], yaw: float, half_length: float, half_width: float) -> list[Point]:
+    """The four ground corners of a sole rectangle, counter-clockwise."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    cx, cy = float(center[0]), float(center[1])
+    local = ((half_length, half_width), (-half_length, half_width), (-half_length, -half_width), (half_length, -half_width))
+    return [(cx + c * x - s * y, cy + s * x + c * y) for x, y in local]
 
 
-def convex_polygon(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull of 2-D points (scipy / qhull)."""
-    hull = ConvexHull(points)
-    return points[hull.vertices]
+def _cross(o: Point, a: Point, b: Point) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
 
-def signed_distance(polygon: np.ndarray, p: np.ndarray) -> float:
+def convex_polygon(points: Sequence[Point]) -> list[Point]:
+    """Counter-clockwise convex hull (Andrew's monotone chain)."""
+    pts = sorted(set(points))
+    if len(pts) <= 2:
+        return pts
+    lower: list[Point] = []
+    for p in pts:
+        while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0.0:
+            lower.pop()
+        lower.append(p)
+    upper: list[Point] = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0.0:
+            upper.pop()
+        upper.append(p)
+    return lower[:-1] + upper[:-1]
+
+
+def _segment_distance(p: Sequence[float], a: Point, b: Point) -> float:
+    ex, ey = b[0] - a[0], b[1] - a[1]
+    den = ex * ex + ey * ey
+    t = 0.0 if den <= 1e-18 else min(1.0, max(0.0, ((p[0] - a[0]) * ex + (p[1] - a[1]) * ey) / den))
+    return math.hypot(a[0] + t * ex - p[0], a[1] + t * ey - p[1])
+
+
+def signed_distance(polygon: Sequence[Point], p: Sequence[float]) -> float:
     """Distance of ``p`` inside a counter-clockwise convex polygon (negative outside)."""
-    a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    edge = b - a
-    length = np.hypot(edge[:, 0], edge[:, 1])
-    # left normal of a CCW edge points inward
-    cross = (edge[:, 0] * (p[1] - a[:, 1]) - edge[:, 1] * (p[0] - a[:, 0])) / length
-    inside = float(cross.min())
+    n = len(polygon)
+    inside = math.inf
+    for i in range(n):
+        a, b = polygon[i], polygon[(i + 1) % n]
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        inside = min(inside, _cross(a, b, (p[0], p[1])) / length)
     if inside >= 0.0:
         return inside
-    # outside: true Euclidean distance to the polygon boundary
-    t = np.clip(((p - a) * edge).sum(axis=1) / (length**2), 0.0, 1.0)
-    nearest = a + edge * t[:, None]
-    return -float(np.min(np.hypot(*(nearest - p).T)))
+    return -min(_segment_distance(p, polygon[i], polygon[(i + 1) % n]) for i in range(n))
 
 
-def support_polygon(
-    soles: list[tuple[np.ndarray, float]], half_length: float, half_width: float, margin: float = 0.0
-) -> np.ndarray | None:
+def support_polygon(soles: Sequence[Sole], half_length: float, half_width: float, margin: float = 0.0):
     """Polygon of the soles in contact, each shrunk by ``margin``; None without contact."""
     if not soles:
         return None
     corners = [sole_corners(c, yaw, half_length - margin, half_width - margin) for c, yaw in soles]
     if len(corners) == 1:
         return corners[0]
-    return convex_polygon(np.vstack(corners))
-
-
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    t = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
-    return float(np.hypot(*(a + t * ab - p)))
+    return convex_polygon([p for cs in corners for p in cs])
 
 
 def classify_region(
-    zmp: np.ndarray | None,
-    soles: list[tuple[np.ndarray, float]],
-    safe_polygon: np.ndarray | None,
+    zmp: Sequence[float] | None,
+    soles: Sequence[Sole],
+    safe_polygon: Sequence[Point] | None,
     band: float = COG_PATH_BAND_M,
 ) -> str:
     """The Fig. 1 region of a measured ZMP (see the module docstring)."""
@@ -84,7 +94,8 @@ def classify_region(
         return "outside"
     if len(soles) == 1:
         return "single_support_safe"
-    a, b = np.asarray(soles[0][0][:2]), np.asarray(soles[1][0][:2])
+    a = (float(soles[0][0][0]), float(soles[0][0][1]))
+    b = (float(soles[1][0][0]), float(soles[1][0][1]))
     if _segment_distance(zmp, a, b) <= band:
         return "cog_path"
     return "double_support_safe"

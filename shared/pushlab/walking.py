@@ -265,9 +265,8 @@ class WalkingController:
         full_com_ref = ((self.geo.mass - 2.0 * mf) * com_ref_xy + mf * (left[:2] + right[:2])) / self.geo.mass
         self._com_cmd_prev = full_com_ref
         q_des = self._ik(base, left, right)
-        com_cmd = self.posture.com(base, q_des)
         if self.opt.track_full_com:
-            self.com_offset = com_cmd - base
+            self.com_offset = self.posture.com(base, q_des) - base
         if support in robot.LEGS and self.opt.swing_attitude:
             swing_leg = other_leg(support)
             rot = quat_to_mat(state.base_quat)

@@ -345,24 +345,24 @@ class World:
         """Support polygon, region and margins of the last sensed state."""
         g = self.geo
         soles = self.soles_in_contact()
-        zmp = self._last_zmp
+        zmp = None if self._last_zmp is None else (float(self._last_zmp[0]), float(self._last_zmp[1]))
         poly = support_polygon(soles, g.sole_half_length, g.sole_half_width)
         safe = support_polygon(soles, g.sole_half_length, g.sole_half_width, SAFE_MARGIN_M)
         d = self.data
         com = d.subtree_com[self.trunk]
         vel = d.subtree_linvel[self.trunk]
-        omega = math.sqrt(GRAVITY / max(com[2], 1e-3))
-        cp = com[:2] + vel[:2] / omega
+        omega = math.sqrt(GRAVITY / max(float(com[2]), 1e-3))
         has = zmp is not None and poly is not None
+        safe_margin = signed_distance(safe, zmp) if has else None
         return ZmpMeasurement(
-            zmp=None if zmp is None else zmp.tolist(),
+            zmp=None if zmp is None else list(zmp),
             zmp_ref=list(self._zmp_ref),
-            support_polygon=[] if poly is None else poly.tolist(),
-            safe_polygon=[] if safe is None else safe.tolist(),
-            region=classify_region(zmp, soles, safe),
+            support_polygon=[] if poly is None else [list(p) for p in poly],
+            safe_polygon=[] if safe is None else [list(p) for p in safe],
+            region=classify_region(zmp, soles, safe) if has and safe_margin >= 0.0 else "outside",
             margin=signed_distance(poly, zmp) if has else None,
-            safe_margin=signed_distance(safe, zmp) if has else None,
-            capture_point=cp.tolist(),
+            safe_margin=safe_margin,
+            capture_point=[float(com[0] + vel[0] / omega), float(com[1] + vel[1] / omega)],
             com=com.tolist(),
             contact=[bool(self._last_force[leg] > CONTACT_FRACTION * self.weight) for leg in robot.LEGS],
         )
