@@ -122,3 +122,18 @@ def test_two_sims_one_controller_no_crosstalk_and_a_killed_sim(two_robots):
     s2 = summary_of(col, "r2", e2)
     assert s2["trajectory_sha256"] == ref2["trajectory_sha256"]
     assert st.procs["controller"].alive()
+
+
+def test_sigterm_mid_episode_closes_every_service_cleanly(one_robot):
+    st, session, col = one_robot
+    ep = start(session, "r1", {"gait": "normal", "steps": 20, "clock": "realtime"})
+    col.wait_for(lambda m: m.key.endswith("/state") and m.obj.get("episode") == ep and m.obj["seq"] >= 50, 30)
+    t0 = time.monotonic()
+    assert st.procs.pop("ctl-a").stop() == 0
+    col.wait_for(lambda m: m.key.endswith("/status") and m.obj.get("health") == "degraded"
+                 and m.obj.get("degrade_reason", "").startswith("controller lost"), 5, "degraded")
+    assert st.procs.pop("sim-r1").stop() == 0
+    assert time.monotonic() - t0 < 8.0
+    assert summary_of(col, "r1", ep, timeout=5)["end_reason"] == "interrupted"
+    col.wait_for(lambda m: m.key.endswith("/status") and m.obj.get("state") == "stopped", 5, "stopped status")
+    assert st.procs.pop("router").stop() == 0
