@@ -103,3 +103,23 @@ def test_classify_request_errors(tmp_path):
         with pytest.raises(RequestError) as e:
             classify(body, reg)
         assert e.value.status == status and text in e.value.detail, body
+
+
+def test_single_vector_path_matches_numpy(tmp_path):
+    rng = np.random.default_rng(3)
+    m = make_model()
+    X = rng.normal(0, 3, (8, 3))
+    fast = m.predict_rows(X.tolist())
+    slow = m.predict(X)
+    for i, (lab, c, d, g) in enumerate(fast):
+        assert lab == slow["label"][i] and c == slow["cluster"][i]
+        np.testing.assert_allclose(d, slow["distances"][i], rtol=1e-12)
+        assert g == pytest.approx(slow["margin"][i], rel=1e-12)
+    ModelStore(tmp_path).save(m)
+    reg = ModelRegistry(ModelStore(tmp_path))
+    reg.reload()
+    small = classify({"task": "gait", "features": X[:2].tolist()}, reg)
+    big = classify({"task": "gait", "features": X.tolist() * 2}, reg)  # 16 vectors: numpy path
+    assert small["predictions"] == big["predictions"][:2] or all(
+        a["label"] == b["label"] for a, b in zip(small["predictions"], big["predictions"], strict=False)
+    )

@@ -76,6 +76,22 @@ class _Metrics:
     latency: Any
     predictions: Any
     models: Any
+    _children: dict = field(default_factory=dict)
+
+    def request(self, status: str):
+        """The request counter's child for a status (cached: ``labels()`` takes a lock)."""
+        key = ("r", status)
+        c = self._children.get(key)
+        if c is None:
+            c = self._children[key] = self.requests.labels(status)
+        return c
+
+    def predicted(self, task: str):
+        key = ("p", task)
+        c = self._children.get(key)
+        if c is None:
+            c = self._children[key] = self.predictions.labels(task)
+        return c
 
     @classmethod
     def create(cls) -> _Metrics:
@@ -137,7 +153,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def classify_endpoint(request: Request) -> Response:
         """Predict labels for feature vectors or raw episodes (nearest K-means centroid)."""
         t0 = time.perf_counter()
-        status = 200
+        status = "200"
         try:
             try:
                 body = json.loads(await request.body())
@@ -148,13 +164,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 out = await run_in_threadpool(classify, body, registry)
             else:
                 out = classify(body, registry)
-            metrics.predictions.labels(out["task"]).inc(len(out["predictions"]))
+            metrics.predicted(out["task"]).inc(len(out["predictions"]))
             return _json(out)
         except RequestError as exc:
-            status = exc.status
+            status = str(exc.status)
             return _json({"detail": exc.detail}, exc.status)
         finally:
-            metrics.requests.labels(str(status)).inc()
+            metrics.request(status).inc()
             metrics.latency.observe(time.perf_counter() - t0)
 
     @app.post("/v1/ping", tags=["health"])

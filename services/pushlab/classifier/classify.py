@@ -7,6 +7,7 @@ Errors are :class:`RequestError` with the HTTP status the REST edge answers (422
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,6 +18,8 @@ from pushlab.classifier.registry import ModelNotFound, ModelRegistry, NoModel
 
 SCHEMA = 1
 MAX_VECTORS = 100_000
+#: Feature requests with at most this many vectors take the pure-Python prediction path.
+SMALL_BATCH = 8
 
 
 class RequestError(Exception):
@@ -86,10 +89,35 @@ def feature_rows(task: str, body: dict) -> np.ndarray:
     return np.stack(out)
 
 
+def _small_features(body: dict) -> list[list[float]] | None:
+    """The vectors of a small, well-formed ``features`` request (else None: the numpy path
+    validates and reports)."""
+    v = body.get("features")
+    if "episodes" in body or not isinstance(v, list) or not 0 < len(v) <= SMALL_BATCH:
+        return None
+    n0 = len(v[0]) if isinstance(v[0], list) else 0
+    for r in v:
+        if not isinstance(r, list) or len(r) != n0 or n0 == 0:
+            return None
+        for x in r:
+            if type(x) not in (float, int) or not math.isfinite(x):
+                return None
+    return v
+
+
 def classify(body: Any, registry: ModelRegistry, timing: Timing | None = None) -> dict[str, Any]:
     if not isinstance(body, dict):
         raise RequestError(422, "the body must be a JSON object")
     model = _model(registry, body.get("task"), body.get("model_id"))
+    small = _small_features(body)
+    if small is not None:
+        try:
+            rows = model.predict_rows(small)
+        except ValueError as exc:
+            raise RequestError(422, str(exc)) from None
+        mid = model.id
+        preds = [{"label": lab, "cluster": c, "distances": d, "margin": g, "model_id": mid} for lab, c, d, g in rows]
+        return {"schema": SCHEMA, "task": model.task, "model_id": mid, "predictions": preds}
     t0 = time.perf_counter()
     X = feature_rows(model.task, body)
     t1 = time.perf_counter()

@@ -5,6 +5,7 @@ Prediction is a nearest-centroid search in numpy (no scikit-learn at serve time)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -33,6 +34,10 @@ class Model:
         self.mean = np.asarray(self.mean, dtype=float)
         self.scale = np.asarray(self.scale, dtype=float)
         self.centroids = np.asarray(self.centroids, dtype=float)
+        self._inv_scale = 1.0 / self.scale
+        # plain-list copies for the pure-Python path of single requests
+        self._py = (self.mean.tolist(), self._inv_scale.tolist(), self.centroids.tolist(),
+                    self.feature_index.tolist())
         self._c2 = (self.centroids**2).sum(1)
         self._label_arr = np.asarray(self.cluster_labels, dtype=object)
 
@@ -52,8 +57,11 @@ class Model:
         )
 
     def distances(self, Xsel: np.ndarray) -> np.ndarray:
-        z = (Xsel - self.mean) / self.scale
-        d2 = (z**2).sum(1)[:, None] - 2.0 * z @ self.centroids.T + self._c2[None, :]
+        z = (Xsel - self.mean) * self._inv_scale
+        if len(z) <= 64:  # small batches: direct differences (fewer numpy calls, exact)
+            diff = z[:, None, :] - self.centroids[None, :, :]
+            return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+        d2 = np.einsum("ij,ij->i", z, z)[:, None] - 2.0 * (z @ self.centroids.T) + self._c2[None, :]
         return np.sqrt(np.maximum(d2, 0.0))
 
     def predict(self, X: np.ndarray) -> dict[str, np.ndarray]:
@@ -66,6 +74,25 @@ class Model:
         else:
             margin = np.full(len(d), np.inf)
         return {"cluster": cluster, "label": self._label_arr[cluster], "distances": d, "margin": margin}
+
+    def predict_rows(self, rows: list[list[float]]) -> list[tuple[str, int, list[float], float]]:
+        """Pure-Python nearest centroid for a few validated vectors: (label, cluster, distances,
+        margin) each. Same numbers as :meth:`predict`; it skips numpy's per-call dispatch, which
+        dominates (and misses the cache) when a request holds one vector."""
+        mean, inv, cents, index = self._py
+        n_sel, n_all = len(mean), len(self.all_features)
+        out = []
+        for x in rows:
+            if len(x) != n_sel:
+                if len(x) != n_all:
+                    self.select(np.zeros((1, len(x))))  # raises the length error
+                x = [x[i] for i in index]
+            z = [(a - m) * s for a, m, s in zip(x, mean, inv, strict=True)]
+            d = [math.sqrt(sum((zi - ci) * (zi - ci) for zi, ci in zip(z, c, strict=True))) for c in cents]
+            k = min(range(len(d)), key=d.__getitem__)
+            two = sorted(d)[:2]
+            out.append((self.cluster_labels[k], k, d, two[1] - two[0] if len(two) > 1 else math.inf))
+        return out
 
     def info(self) -> dict[str, Any]:
         """The JSON description (``GET /v1/models/{id}``)."""
