@@ -53,7 +53,8 @@ class Run:
     segment: int = 0
     origin: list[float] = field(default_factory=lambda: [0.0, 0.0])
     segment_config: dict = field(default_factory=dict)
-    steps_offset: int = 0
+    steps_offset: int = 0  # steps (and recovery steps) done before this segment
+    recovery_offset: int = 0
     last_cmd: JointCommand | None = None
     strategy: str | None = None
     # counters
@@ -95,8 +96,9 @@ class Run:
     # -- control from a controller ------------------------------------------------------------
     def adopt(self, cmd: JointCommand) -> JointCommand:
         """A controller's command in episode terms (steps counted over all segments)."""
-        if self.steps_offset:
-            cmd = replace(cmd, steps_completed=cmd.steps_completed + self.steps_offset)
+        if self.steps_offset or self.recovery_offset:
+            cmd = replace(cmd, steps_completed=cmd.steps_completed + self.steps_offset,
+                          recovery_steps=cmd.recovery_steps + self.recovery_offset)
         self.last_cmd = cmd
         self.consecutive_misses = 0
         return cmd
@@ -131,7 +133,8 @@ class Run:
             seq=self.state.seq, q_des=[float(v) for v in q], qd_des=[0.0] * NUM_JOINTS, kp=list(kp),
             kd=list(kd), tau_ff=[0.0] * NUM_JOINTS, strategy="hold", zmp_ref=mid,
             com_ref=[mid[0], mid[1], float(self.state.com[2])], support="double",
-            steps_completed=self.steps_completed(), done=False,
+            steps_completed=self.steps_completed(),
+            recovery_steps=0 if last is None else last.recovery_steps, done=False,
         )
 
     def feet_midpoint(self) -> list[float]:
@@ -141,6 +144,7 @@ class Run:
     def resume(self, now: float) -> None:
         """Hand control to a controller again: a new segment from where the robot stands."""
         done = self.steps_completed()
+        self.recovery_offset = 0 if self.last_cmd is None else self.last_cmd.recovery_steps
         self.segment += 1
         self.origin = self.feet_midpoint()
         self.steps_offset = done
