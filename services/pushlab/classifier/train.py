@@ -194,7 +194,10 @@ def train(
             "semwal_2017_deep": 0.8928,
         },
     }
+    cores = {str((dstore.read_manifest(Path(d)) or {}).get("core_sha256")) for d in (dataset, test_dataset) if d}
     model.meta = {
+        "core_sha256": sorted(cores),
+        "core_mismatch": len(cores) > 1,  # train and test data came from different simulator code
         "dataset": str(Path(dataset).resolve()),
         "test_dataset": str(Path(test_dataset).resolve()) if test_dataset else None,
         "seed": seed,
