@@ -1,0 +1,1 @@
+"""The recorder service: subscribes to ``pushlab/**`` and writes one Rerun ``.rrd`` per episode."""

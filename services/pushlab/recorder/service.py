@@ -1,0 +1,106 @@
+"""The recorder's Zenoh edge: one ``FifoChannel`` subscriber on ``pushlab/**``, drained by one loop.
+
+Zenoh's thread only enqueues samples (the channel's capacity is large, so the sim is never held
+back by a full queue); this loop takes them in batches with ``try_recv`` and hands them to
+:class:`~pushlab.recorder.core.RecorderCore`, and between batches does the periodic work
+(timed flushes, closing finished recordings). Model descriptions are fetched with ``get`` on
+``pushlab/<robot>/model`` from this loop, never from a callback.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+from pushlab import keys
+from pushlab.messages import loads
+from pushlab.recorder import model as robot_model
+from pushlab.recorder.core import Closed, RecorderCore
+from pushlab.zenoh_config import LOOPBACK, ZenohOptions, build_config
+
+log = logging.getLogger("pushlab.recorder")
+ROLE = "recorder"
+SUBSCRIPTION = f"{keys.PREFIX}/**"
+CHANNEL_CAPACITY = 1 << 18  # samples; a full channel would push back on the publishers
+BATCH = 4096  # samples handled between two looks at the clock
+IDLE_SLEEP_S = 0.002
+MODEL_TIMEOUT_S = 2.0
+
+
+def fetch_model(session: zenoh.Session, robot: str) -> robot_model.RobotModel:
+    """The robot's shapes from its sim's ``model`` queryable (the shipped model if none answers)."""
+    try:
+        for reply in session.get(keys.model_key(robot), timeout=MODEL_TIMEOUT_S):
+            if reply.ok is not None:
+                return robot_model.from_reply(loads(reply.ok.payload))
+    except (ValueError, zenoh.ZError) as exc:
+        log.warning("recorder: model of %s unusable (%s); using the shipped model", robot, exc)
+    log.warning("recorder: no model reply from %s; using the shipped model", robot)
+    return robot_model.shipped()
+
+
+def grpc_hub(port: int):
+    """A gRPC server on 127.0.0.1 that every episode's recording also streams to (live viewing)."""
+    import rerun as rr
+
+    hub = rr.RecordingStream("pushlab", recording_id="pushlab-recorder-hub")
+    sink = rr.GrpcServerSink(LOOPBACK, port)
+    hub.set_sinks(sink)
+    return hub, sink.uri
+
+
+def serve(opts: ZenohOptions, out: Path, stop: threading.Event, grpc_port: int | None = None,
+          linger_s: float = 3.0, flush_rows: int = 2000) -> int:
+    hub, url = grpc_hub(grpc_port) if grpc_port else (None, None)
+
+    def on_closed(c: Closed) -> None:
+        print(json.dumps({"event": "recording", **c.to_dict()}), flush=True)
+
+    with zenoh.open(build_config(opts)) as session:
+        core = RecorderCore(out, models=lambda robot: fetch_model(session, robot), flush_rows=flush_rows,
+                            linger_s=linger_s, grpc_url=url, on_closed=on_closed)
+        sub = session.declare_subscriber(SUBSCRIPTION, zenoh.handlers.FifoChannel(CHANNEL_CAPACITY))
+        zid = str(session.info.zid())
+        token = session.liveliness().declare_token(keys.live_key(ROLE, zid))
+        ready = {"service": ROLE, "zid": zid, "out": str(out), "subscription": SUBSCRIPTION, "grpc": url}
+        print(json.dumps(ready), flush=True)
+        log.info("recorder %s writing %s", zid, out)
+        try:
+            run_loop(sub, core, stop)
+        finally:
+            drain(sub, core)
+            core.close_all()
+            token.undeclare()
+            sub.undeclare()
+        print(json.dumps({"event": "stopped", **core.stats()}), flush=True)
+    del hub
+    return 0
+
+
+def run_loop(sub, core: RecorderCore, stop: threading.Event) -> None:
+    """Handle samples until ``stop`` is set."""
+    handle, recv = core.handle, sub.try_recv
+    while not stop.is_set():
+        n = 0
+        while n < BATCH:
+            s = recv()
+            if s is None:
+                break
+            handle(str(s.key_expr), s.payload)
+            n += 1
+        core.poll()
+        if n == 0:
+            time.sleep(IDLE_SLEEP_S)
+
+
+def drain(sub, core: RecorderCore) -> int:
+    """Handle what is still queued (after a stop), so nothing received is lost."""
+    n = 0
+    while (s := sub.try_recv()) is not None:
+        core.handle(str(s.key_expr), s.payload)
+        n += 1
+    return n
