@@ -3,11 +3,17 @@ LocalCluster on loopback give the same rows."""
 
 from __future__ import annotations
 
+import csv
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from pushlab.dataset.generate import generate
 from pushlab.dataset.store import read_manifest, read_rows
 from pushlab.features import SENSED_FLOAT_COLUMNS
+from pushlab.support import REGIONS
 
 N = 4
 
@@ -47,3 +53,12 @@ def test_pool_resume_and_dask_agree(tmp_path):
     for r in a:
         assert r["n_ticks"] == len(r["t"]) > 100
         assert all(len(r[c]) == r["n_ticks"] for c in SENSED_FLOAT_COLUMNS)
+        assert r["region"] in REGIONS and r["strategy"] in ("none", "ankle", "hip", "step")
+    out = subprocess.run(
+        [sys.executable, "-m", "pushlab.cli", "dataset", "export-csv", "--dataset", str(local), "--out",
+         str(tmp_path / "paper.csv"), "--json"], check=True, capture_output=True, text=True,
+    ).stdout
+    assert json.loads(out)["lines"] == sum(r["n_ticks"] for r in a)
+    with open(tmp_path / "paper.csv") as f:
+        head = next(csv.reader(f))
+    assert head[:3] == ["trial", "t", "left_hip_pitch"] and head[-4:] == ["zone", "gait", "push_level", "region"]

@@ -89,7 +89,7 @@ def generate(
         if on_row is not None:
             on_row(row)
     elapsed = time.perf_counter() - t0
-    rows_all = store.read_rows(out) if store.done_trials(out) else []
+    rows_all = store.read_scalars(out)
     manifest.update(
         status="complete",
         written=len(todo),

@@ -132,6 +132,15 @@ def read_table(root: Path) -> pa.Table:
     return pa.concat_tables([pq.read_table(p, schema=ROW_SCHEMA) for p in files])
 
 
+def read_scalars(root: Path, columns: Iterable[str] = ("trial", "seed", "gait", "push_level", "region")) -> list[dict]:
+    """Only the named scalar columns of every row (cheap: tick arrays are not read)."""
+    cols = list(columns)
+    files = trial_files(root)
+    if not files:
+        return []
+    return pa.concat_tables([pq.read_table(p, columns=cols) for p in files]).to_pylist()
+
+
 def read_rows(root: Path) -> list[dict[str, Any]]:
     """Every row as a dict; float tick columns as numpy arrays (NaN kept)."""
     rows = read_table(root).to_pylist()
