@@ -7,7 +7,8 @@ push parameters are never read; the push instant is detected from the accelerome
 
 - gait: per classified joint (hip pitch, knee, ankle pitch, both legs) mean, range, std and peak
   velocity over the walking part (first to last single-support tick), plus COM height.
-- push / region: the push tick ``t0`` is the largest one-tick change of the sensed COM velocity;
+- push / region: the push tick ``t0`` is the largest one-tick forward gain of the sensed COM
+  velocity before any fall (pushes come from behind, as in the paper);
   over ``[t0, t0 + POST_PUSH_S]`` per joint range, mean, peak deviation from the unpushed gait
   (the same joint one gait cycle earlier), peak velocity and settling time; the impact's COM
   velocity change, ZMP excursion from its reference, region dwell fractions, accelerometer and
@@ -34,6 +35,7 @@ POST_PUSH_S = 1.5
 REGION_WINDOW_S = 1.0
 SETTLE_THRESHOLD_RAD = 0.05
 DETECT_AFTER_S = 0.5
+FALL_DROP_M = 0.02
 IMPACT_TICKS = 6  # the COM velocity change of the impact is measured over this many ticks
 RAW_POINTS = 64  # samples per joint of the raw-trajectory reference
 #: One gait cycle (two steps); the same for every gait of ``pushlab.config``.
@@ -216,14 +218,23 @@ def _delayed(a: np.ndarray, lag: int) -> np.ndarray:
 
 
 def detect_push(ep: Episode) -> int:
-    """Tick of the push: the largest one-tick change of the horizontal COM velocity (a ball
-    impact changes it within a few milliseconds; walking changes it smoothly), after the first
-    ``DETECT_AFTER_S`` of the episode."""
-    v = ep.com_vel[:, :2]
-    dv = np.zeros(len(v))
-    dv[1:] = np.linalg.norm(np.diff(v, axis=0), axis=1)
-    dv[ep.t < ep.t[0] + DETECT_AFTER_S] = 0.0
-    return max(0, int(np.argmax(dv)) - 1)
+    """Tick of the push: the largest one-tick forward gain of the sensed COM velocity (a ball
+    from behind changes it within a few ms; heel strikes slow it down), searched after
+    ``DETECT_AFTER_S`` and before the COM has sunk ``FALL_DROP_M`` below its early-walk height
+    (a fall's own velocity changes come later than the push that caused it)."""
+    n = len(ep.t)
+    gain = np.zeros(n)
+    gain[1:] = np.diff(ep.com_vel[:, 0])
+    idx = np.arange(n)
+    ok = ep.t >= ep.t[0] + DETECT_AFTER_S
+    early = ok & (ep.t < ep.t[0] + 2.0)
+    z_ref = float(np.median(ep.com[early, 2] if early.any() else ep.com[:, 2]))
+    sunk = np.flatnonzero(ok & (ep.com[:, 2] < z_ref - FALL_DROP_M))
+    if len(sunk):
+        ok &= idx < sunk[0]
+    if not ok.any():
+        ok[:] = True
+    return max(0, int(np.argmax(np.where(ok, gain, -np.inf))) - 1)
 
 
 def _nanmax(a: np.ndarray) -> float:
