@@ -1,0 +1,1 @@
+"""``pushlab demo``: the whole system on loopback, one scenario, one results table, recordings."""

@@ -1,0 +1,73 @@
+"""``pushlab demo``: what ``make demo`` runs."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def _levels(text: str) -> tuple[str, ...]:
+    from pushlab.config import PUSH_LEVEL_NAMES
+
+    levels = tuple(x for x in text.split(",") if x)
+    bad = [x for x in levels if x not in PUSH_LEVEL_NAMES]
+    if bad or not levels:
+        raise argparse.ArgumentTypeError(f"levels must be a comma list of {','.join(PUSH_LEVEL_NAMES)}")
+    return levels
+
+
+def register(sub, serve_sub) -> None:  # noqa: ARG001
+    p = sub.add_parser("demo", help="run the whole system on loopback: pushes, recovery, classifier, recordings")
+    p.add_argument("--out", default="recordings", metavar="DIR", help="recordings folder (default recordings)")
+    p.add_argument("--models", default="models", metavar="DIR", help="model store (default models)")
+    p.add_argument("--dataset", default=".cache/pushlab/demo-push-dataset", metavar="DIR",
+                   help="cached training dataset (generated when no push model exists)")
+    p.add_argument("--levels", type=_levels, default=None, metavar="L1,L2",
+                   help="push levels of the normal-gait episodes (default: all four)")
+    p.add_argument("--steps", type=int, default=None, help="walking steps per episode (default 6)")
+    p.add_argument("--no-crouch", action="store_true", help="skip the crouch-gait episode")
+    p.add_argument("--no-classifier", action="store_true", help="run without the classifier")
+    p.add_argument("--no-recorder", action="store_true", help="run without the recorder")
+    p.add_argument("--no-train", action="store_true", help="never train (use an existing model or none)")
+    p.add_argument("--train-trials", type=int, default=32, help="episodes in the training dataset (default 32)")
+    p.add_argument("--workers", type=int, default=2, help="processes for dataset generation (default 2)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (progress goes to stderr)")
+    p.set_defaults(func=_demo)
+
+
+def _demo(args: argparse.Namespace) -> int:
+    import json
+    import sys
+    from pathlib import Path
+
+    from pushlab.demo.run import DemoOptions, Progress, run_demo
+    from pushlab.demo.table import render
+
+    opts = DemoOptions(out=Path(args.out), models=Path(args.models), dataset=Path(args.dataset),
+                       crouch=not args.no_crouch, classifier=not args.no_classifier, recorder=not args.no_recorder,
+                       train=not args.no_train, train_trials=args.train_trials, workers=args.workers)
+    if args.levels:
+        opts.levels = args.levels
+    if args.steps:
+        opts.steps = args.steps
+    progress = Progress(sys.stderr if args.json else sys.stdout)
+    try:
+        result = run_demo(opts, progress)
+    except (RuntimeError, TimeoutError) as exc:
+        progress(f"demo failed: {exc}")
+        if args.json:
+            print(json.dumps({"error": str(exc)}))
+        return 1
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print()
+    print(render(result["episodes"]))
+    print()
+    for name, note in result["notes"].items():
+        print(f"note: {name}: {note}")
+    if result["recordings"]:
+        print(f"recordings ({len(result['recordings'])}) in {opts.out}/; open one with `rerun FILE`, e.g.")
+        print(f"  .venv/bin/rerun {result['recordings'][0]}")
+        print(f"or all of them: .venv/bin/rerun {opts.out}/*.rrd")
+    print(f"done in {result['wall_s']:.0f} s; every process stopped (exit codes {result['exit_codes']})")
+    return 0
