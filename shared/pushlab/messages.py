@@ -128,11 +128,18 @@ def decode(payload: Any, kind: str) -> dict:
 # Field checks for the messages services consume (fast: no pydantic on the 200 Hz path). The
 # tables follow the dataclasses' annotations, so a field added to RobotState is checked too.
 def _num(x: Any) -> bool:
-    return type(x) is float or type(x) is int
+    return (type(x) is float and math.isfinite(x)) or type(x) is int
 
 
 def _nums(v: Any, n: int | None = None) -> bool:
-    return isinstance(v, list) and (n is None or len(v) == n) and all(_num(x) for x in v)
+    """A list of finite numbers (of length ``n``): one ``sum`` in C instead of a Python loop
+    (strings, None, lists and dicts make it raise; NaN / inf make the total non-finite)."""
+    if type(v) is not list or (n is not None and len(v) != n):
+        return False
+    try:
+        return math.isfinite(sum(v))
+    except TypeError:
+        return False
 
 
 def _int(v: Any) -> bool:
@@ -245,11 +252,8 @@ def decode_state(payload: Any) -> StateMsg:
     if not _nums(obj["origin"], 2):
         raise DecodeError("bad_field", "state.origin must be [x, y]")
     _check_fields(obj, _STATE_FIELDS, "state")
-    fields = {k: obj[k] for k in _STATE_FIELDS}
-    return StateMsg(
-        obj["robot"], obj["episode"], obj["segment"], obj["origin"], obj["config"],
-        RobotState.from_dict(fields),
-    )
+    state = RobotState(**{k: obj[k] for k in _STATE_NAMES})
+    return StateMsg(obj["robot"], obj["episode"], obj["segment"], obj["origin"], obj["config"], state)
 
 
 def encode_command(robot: str, episode: str, cmd: JointCommand, segment: int = 0,
@@ -263,11 +267,7 @@ def decode_command(payload: Any) -> CommandMsg:
     obj = decode(payload, "command")
     _check_envelope(obj, "command")
     _check_fields(obj, _COMMAND_FIELDS, "command")
-    cmd = JointCommand.from_dict({k: obj[k] for k in _COMMAND_FIELDS})
-    try:
-        cmd.validate()
-    except ValueError as exc:
-        raise DecodeError("bad_field", str(exc)) from None
+    cmd = JointCommand(**{k: obj[k] for k in _COMMAND_NAMES})  # the table checked JointCommand.validate()
     ctrl_us = obj.get("ctrl_us")
     return CommandMsg(obj["robot"], obj["episode"], obj["segment"], cmd,
                       float(ctrl_us) if _num(ctrl_us) else None)

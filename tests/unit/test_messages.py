@@ -86,7 +86,8 @@ def test_decode_errors_have_reasons(payload, reason):
     "field, value",
     [("q", [0.0] * 11), ("q", ["a"] * 12), ("seq", -1), ("seq", 1.5), ("t", "now"),
      ("foot_pos", [["x", 0, 0]]), ("zmp", "here"), ("foot_cop", [None, ["a"]]), ("robot", 5),
-     ("episode", None), ("config", []), ("segment", -2), ("origin", [0.0])],
+     ("episode", None), ("config", []), ("segment", -2), ("origin", [0.0]), ("q", [float("nan")] * 12),
+     ("qd", [1e308] * 12), ("com", [0.0, True, None])],
 )
 def test_state_with_bad_fields_is_rejected(field, value):
     obj = json.loads(m.encode_state("r", "e", {}, _state(np.random.default_rng(3))))

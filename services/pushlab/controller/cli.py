@@ -12,6 +12,9 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     g = p.add_mutually_exclusive_group()
     g.add_argument("--robot", action="append", metavar="ID", help="serve this robot (repeatable)")
     g.add_argument("--all", action="store_true", help="serve every robot on the network (default)")
+    p.add_argument("--core", choices=("walking", "echo"), default="walking",
+                   help="controller core: walking (pushlab.episode.make_controller) or echo (a null core "
+                        "for transport benchmarks)")
     add_zenoh_args(p)
     p.set_defaults(func=_serve)
 
@@ -20,10 +23,11 @@ def _serve(args: argparse.Namespace) -> int:
     import logging
 
     from pushlab import keys
+    from pushlab.controller.dispatch import FACTORIES
     from pushlab.controller.service import serve
     from pushlab.zenoh_config import ZenohOptions
     from pushlab.zenoh_loop import stop_on_signals
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     robots = None if args.all or not args.robot else [keys.check_robot_id(r) for r in args.robot]
-    return serve(ZenohOptions.from_args(args), robots, stop_on_signals())
+    return serve(ZenohOptions.from_args(args), robots, stop_on_signals(), FACTORIES[args.core])

@@ -33,6 +33,23 @@ def default_factory(config: dict) -> Any:
     return make_controller(EpisodeConfig.from_dict(config))
 
 
+class EchoCore:
+    """A null controller core (holds the sensed joint angles): for transport benchmarks only."""
+
+    def __init__(self, config: dict):  # noqa: ARG002
+        pass
+
+    def step(self, state) -> Any:
+        from pushlab.state import JointCommand
+
+        n = len(state.q)
+        return JointCommand(seq=state.seq, q_des=list(state.q), qd_des=[0.0] * n, kp=[100.0] * n,
+                            kd=[1.0] * n, tau_ff=[0.0] * n, strategy="hold")
+
+
+FACTORIES: dict[str, Factory] = {"walking": default_factory, "echo": EchoCore}
+
+
 @dataclass
 class CoreSlot:
     core: Any  # None when building it failed

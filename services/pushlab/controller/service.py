@@ -95,9 +95,10 @@ class ControllerService:
             p.undeclare()
 
 
-def serve(opts: ZenohOptions, robots: list[str] | None, stop: threading.Event) -> int:
+def serve(opts: ZenohOptions, robots: list[str] | None, stop: threading.Event,
+          factory: Factory = default_factory) -> int:
     with zenoh.open(build_config(opts)) as session:
-        svc = ControllerService(session, robots)
+        svc = ControllerService(session, robots, factory)
         svc.declare()
         try:
             svc.run(stop)
