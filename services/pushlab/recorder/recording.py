@@ -105,6 +105,7 @@ class EpisodeRecording:
         self._com_seg: list[tuple[float, float, float]] = []
         self._com_seg_k = 0
         self._clock: tuple[int, float, float] | None = None  # seq0, t0, dt
+        self._last_t = 0.0
         self._last_status: tuple | None = None
         self.rows: dict[str, int] = {"joints": 0, "zmp": 0, "support_polygon": 0, "bodies": 0, "push": 0,
                                      "strategy": 0, "prediction": 0, "status": 0}
@@ -162,6 +163,7 @@ class EpisodeRecording:
 
     # -- per tick ----------------------------------------------------------------------------
     def _tick(self, stream: str, seq: int, t: float) -> None:
+        self._last_t = max(self._last_t, float(t))
         last = self.last_seq[stream]
         if last >= 0 and seq > last + 1:
             self.gaps += seq - last - 1
@@ -267,7 +269,9 @@ class EpisodeRecording:
         self.rows["strategy"] += 1
 
     def add_prediction(self, m: dict) -> None:
-        t = m.get("t", self.summary.get("sim_time_s", 0.0) if self.summary else 0.0)
+        t = m.get("t")
+        if t is None:  # at the end of the episode (or of what was seen of it)
+            t = self.summary.get("sim_time_s", 0.0) if self.summary else self._last_t
         self._set_time(float(t))
         parts = [f"{m.get('task', '?')}: {m.get('label', '?')}"]
         if m.get("truth") is not None:
@@ -295,6 +299,12 @@ class EpisodeRecording:
         if len(self._com_seg) > 1:
             self._log_com_segment(t)
         self._set_time(t)
+        for p in m.get("pushes") or []:
+            if "recovered" in p:
+                outcome = "recovered" if p["recovered"] else "not recovered (fell)"
+                self.rec.log(L.PUSH_LOG, rr.TextLog(f"push {p.get('level', '?')}: {outcome}, strategy "
+                                                    f"{p.get('strategy', '?')}", level="INFO" if p["recovered"]
+                                                    else "ERROR"))
         self.rec.log(L.SUMMARY, rr.TextDocument(_summary_markdown(self.robot, self.episode, m),
                                                 media_type="text/markdown"))
 
