@@ -82,6 +82,15 @@ def _train_cli(data: Path, task: str, kind: str) -> dict:
     return json.loads(out)
 
 
+def _check_figures(path: Path) -> None:
+    """The Rerun recording beside a model holds the Fig. 10 / 11 analogues."""
+    from rerun.chunk import RrdReader
+
+    entities = {str(c.entity_path) for c in RrdReader(str(path)).stream().to_chunks()}
+    for e in ("/train/by_cluster", "/train/by_label", "/test/by_cluster", "/centroids", "/confusion"):
+        assert e in entities, (e, entities)
+
+
 def _sensed_only(row: dict) -> dict:
     """A held-out row as a client would post it: no labels, no true push parameters."""
     return {k: v for k, v in row_to_jsonable(row).items() if k not in LABEL_COLUMNS and k != "config"}
@@ -90,6 +99,7 @@ def _sensed_only(row: dict) -> dict:
 def test_before_any_model_the_service_is_not_ready(server):
     assert httpx.get(server.url + "/livez").status_code == 200
     assert httpx.get(server.url + "/readyz").status_code == 503
+    assert "/v1/classify" in httpx.get(server.url + "/openapi.json").json()["paths"]
     r = httpx.post(server.url + "/v1/classify", json={"task": "gait", "features": [[0.0]]})
     assert r.status_code == 503 and "no gait model" in r.json()["detail"]
 
@@ -117,7 +127,7 @@ def test_train_over_the_api(server, data):
 @pytest.mark.parametrize("task, kind", [("gait", "gait"), ("push", "push"), ("region", "push")])
 def test_held_out_episodes_over_rest(server, data, task, kind):
     trained = _train_cli(data, task, kind)
-    assert (data / "models" / trained["id"] / "figures.rrd").stat().st_size > 0
+    _check_figures(data / "models" / trained["id"] / "figures.rrd")
     server.stop()
     server.start()  # the restarted service loads the new model as the task's default
     rows = read_rows(data / f"{kind}_test")

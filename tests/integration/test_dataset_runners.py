@@ -47,6 +47,8 @@ def test_pool_resume_and_dask_agree(tmp_path):
         m = generate("push", tmp_path / "dask", N, seed=5, dask_scheduler=addr, progress=False)
     assert m["runner"].startswith("dask:") and m["rows"] == N
     a, b = read_rows(local), read_rows(tmp_path / "dask")
+    if read_manifest(local)["core_sha256"] != read_manifest(tmp_path / "dask")["core_sha256"]:
+        pytest.skip("the simulator source changed while this test ran")
     _same_rows(a, b)
     assert read_manifest(local)["dataset_hash"] == read_manifest(tmp_path / "dask")["dataset_hash"]
     assert {r["push_level"] for r in a} == {"low", "medium", "medium-high", "high"}

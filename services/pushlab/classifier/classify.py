@@ -8,8 +8,6 @@ Errors are :class:`RequestError` with the HTTP status the REST edge answers (422
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -27,15 +25,6 @@ class RequestError(Exception):
         super().__init__(detail)
         self.status = status
         self.detail = detail
-
-
-@dataclass
-class Timing:
-    """Seconds spent per stage of the last request (for the bench and the metrics)."""
-
-    features_s: float = 0.0
-    predict_s: float = 0.0
-    extra: dict[str, float] = field(default_factory=dict)
 
 
 def _model(registry: ModelRegistry, task: Any, model_id: Any):
@@ -105,7 +94,7 @@ def _small_features(body: dict) -> list[list[float]] | None:
     return v
 
 
-def classify(body: Any, registry: ModelRegistry, timing: Timing | None = None) -> dict[str, Any]:
+def classify(body: Any, registry: ModelRegistry) -> dict[str, Any]:
     if not isinstance(body, dict):
         raise RequestError(422, "the body must be a JSON object")
     model = _model(registry, body.get("task"), body.get("model_id"))
@@ -118,16 +107,11 @@ def classify(body: Any, registry: ModelRegistry, timing: Timing | None = None) -
         mid = model.id
         preds = [{"label": lab, "cluster": c, "distances": d, "margin": g, "model_id": mid} for lab, c, d, g in rows]
         return {"schema": SCHEMA, "task": model.task, "model_id": mid, "predictions": preds}
-    t0 = time.perf_counter()
     X = feature_rows(model.task, body)
-    t1 = time.perf_counter()
     try:
         p = model.predict(X)
     except ValueError as exc:
         raise RequestError(422, str(exc)) from None
-    t2 = time.perf_counter()
-    if timing is not None:
-        timing.features_s, timing.predict_s = t1 - t0, t2 - t1
     labels, clusters = p["label"].tolist(), p["cluster"].tolist()
     dist, margin = p["distances"].tolist(), p["margin"].tolist()
     mid = model.id
