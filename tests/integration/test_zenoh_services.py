@@ -111,7 +111,9 @@ def test_lockstep_pushed_episode_matches_in_process_and_streams_are_documented(s
     assert len(pushes) == 1
     p = pushes[0]
     assert p["level"] == "medium" and p["angle_deg"] == 10 and p["impulse_ns"] > 0 and p["delta_v_mps"] > 0
-    assert p == {**summary["pushes"][0], "schema": "pushlab.push/1", "robot": R, "episode": ep, "seq": p["seq"]}
+    assert p["schema"] == "pushlab.push/1" and p["robot"] == R and p["episode"] == ep
+    record = {k: v for k, v in p.items() if k not in ("schema", "robot", "episode", "seq")}
+    assert record == {k: summary["pushes"][0][k] for k in record}  # the summary adds the outcome
     strategies = of_episode(col, "strategy", ep)
     assert strategies and strategies[0]["previous"] is None and strategies[0]["strategy"]
 
@@ -178,12 +180,9 @@ def test_garbage_on_every_key_changes_nothing(stack, reference):
                   json.dumps({"schema": f"pushlab.{stream}/99", "robot": R}).encode()]:
             session.put(f"pushlab/{R}/{stream}", g, encoding=zenoh.Encoding.APPLICATION_JSON)
             sent += stream in ("state", "command")
-    # well-formed but wrong: a command of another episode, a state with bad types
-    session.put(f"pushlab/{R}/command", json.dumps({
-        "schema": "pushlab.command/1", "robot": R, "episode": "not-this-one", "segment": 0, "seq": 1,
-        "q_des": [0.0] * 12, "qd_des": [0.0] * 12, "kp": [1.0] * 12, "kd": [0.1] * 12, "tau_ff": [0.0] * 12,
-        "strategy": "walk", "zmp_ref": [0.0, 0.0], "com_ref": [0.0, 0.0, 0.5], "support": "double",
-        "steps_completed": 0, "done": True}))
+    # well-formed but wrong: a real command re-sent for another episode, a state with bad types
+    real = next(m.obj for m in col.on("command") if m.obj and m.obj.get("episode") == ep)
+    session.put(f"pushlab/{R}/command", json.dumps({**real, "episode": "not-this-one", "done": True}))
     session.put(f"pushlab/{R}/state", json.dumps({
         "schema": "pushlab.state/1", "robot": R, "episode": ep, "segment": 0, "origin": [0, 0], "config": {},
         **{f: "x" for f in STATE_FIELDS}}))
