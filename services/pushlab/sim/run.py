@@ -56,6 +56,7 @@ class Run:
     steps_offset: int = 0  # steps (and recovery steps) done before this segment
     recovery_offset: int = 0
     last_cmd: JointCommand | None = None
+    last_cmd_segment: int = -1  # segment of the last command from a controller
     strategy: str | None = None
     # counters
     deadline_misses: int = 0
@@ -96,6 +97,7 @@ class Run:
     # -- control from a controller ------------------------------------------------------------
     def adopt(self, cmd: JointCommand) -> JointCommand:
         """A controller's command in episode terms (steps counted over all segments)."""
+        self.last_cmd_segment = self.segment
         if self.steps_offset or self.recovery_offset:
             cmd = replace(cmd, steps_completed=cmd.steps_completed + self.steps_offset,
                           recovery_steps=cmd.recovery_steps + self.recovery_offset)

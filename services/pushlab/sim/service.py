@@ -206,7 +206,9 @@ class SimService:
 
     def _await_command(self, r: Run, tick_start: float) -> JointCommand | None:
         tm = self.timing
-        if r.clock == "lockstep":
+        if r.clock == "lockstep" or r.last_cmd_segment != r.segment:
+            # lockstep, or the first command of a realtime segment (the controller builds its core
+            # on the first state; the realtime clock starts when that first command arrives)
             give_up = r.sent_at + tm.lockstep_timeout_s
             while True:
                 now = time.perf_counter()
@@ -216,6 +218,8 @@ class SimService:
                 cmd = self._pump(min(tm.resend_s, give_up - now), want=r)
                 if cmd is not None:
                     self._record_rtt(r)
+                    if r.clock == "realtime":
+                        r.next_tick = time.perf_counter()
                     return r.adopt(cmd)
                 if r is not self.run_ or self.stopping or r.mode != "running":
                     return None
