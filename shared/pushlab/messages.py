@@ -341,7 +341,7 @@ class StartRequest(_Req):
     """``control/start``: begin an episode (replaces a running one only after ``stop``)."""
 
     gait: Literal[GAIT_NAMES]  # type: ignore[valid-type]
-    steps: int = Field(10, ge=1, le=1000)
+    steps: int = Field(10, ge=0, le=1000)
     speed: float | None = Field(None, gt=0.0, le=2.0, allow_inf_nan=False)
     seed: int = Field(0, ge=0, le=2**32 - 1)
     clock: Literal["lockstep", "realtime"] = "lockstep"

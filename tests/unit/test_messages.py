@@ -158,7 +158,7 @@ def test_start_request_defaults_and_episode_dict():
         ("start", b"[]", ["JSON object"]),
         ("start", b"{}", ["gait", "Field required"]),
         ("start", b'{"gait": "moonwalk"}', ["gait", "normal"]),
-        ("start", b'{"gait": "normal", "steps": 0}', ["steps", "greater than or equal to 1"]),
+        ("start", b'{"gait": "normal", "steps": -1}', ["steps", "greater than or equal to 0"]),
         ("start", b'{"gait": "normal", "clock": "fast"}', ["clock"]),
         ("start", b'{"gait": "normal", "control_hz": 300}', ["control_hz", "divide"]),
         ("start", b'{"gait": "normal", "pushes": [{"level": "huge", "time_s": 1}]}', ["pushes.0.level"]),

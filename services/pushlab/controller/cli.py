@@ -26,8 +26,7 @@ def _serve(args: argparse.Namespace) -> int:
     from pushlab.controller.dispatch import FACTORIES
     from pushlab.controller.service import serve
     from pushlab.zenoh_config import ZenohOptions
-    from pushlab.zenoh_loop import stop_on_signals
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     robots = None if args.all or not args.robot else [keys.check_robot_id(r) for r in args.robot]
-    return serve(ZenohOptions.from_args(args), robots, stop_on_signals(), FACTORIES[args.core])
+    return serve(ZenohOptions.from_args(args), robots, None, FACTORIES[args.core])

@@ -13,7 +13,7 @@ from pushlab import keys
 from pushlab.controller.dispatch import Dispatcher, Factory, default_factory
 from pushlab.messages import ENCODING, encode
 from pushlab.zenoh_config import ZenohOptions, build_config
-from pushlab.zenoh_loop import STOP, Inbox
+from pushlab.zenoh_loop import STOP, Inbox, stop_on_signals
 
 log = logging.getLogger("pushlab.controller")
 JSON = zenoh.Encoding(ENCODING)
@@ -95,10 +95,12 @@ class ControllerService:
             p.undeclare()
 
 
-def serve(opts: ZenohOptions, robots: list[str] | None, stop: threading.Event,
+def serve(opts: ZenohOptions, robots: list[str] | None, stop: threading.Event | None = None,
           factory: Factory = default_factory) -> int:
+    """Serve ``robots`` (None: all) until ``stop`` is set (default: until SIGTERM / SIGINT)."""
     with zenoh.open(build_config(opts)) as session:
         svc = ControllerService(session, robots, factory)
+        stop = stop or stop_on_signals(svc.inbox)
         svc.declare()
         try:
             svc.run(stop)

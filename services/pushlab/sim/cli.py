@@ -31,11 +31,9 @@ def _serve(args: argparse.Namespace) -> int:
     from pushlab.sim.run import Timing
     from pushlab.sim.service import serve
     from pushlab.zenoh_config import ZenohOptions
-    from pushlab.zenoh_loop import stop_on_signals
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     timing = Timing(lockstep_timeout_s=args.lockstep_timeout, degrade_after_misses=args.deadline_misses,
                     give_up_s=args.give_up)
     robot = keys.check_robot_id(args.robot)
-    return serve(ZenohOptions.from_args(args), robot, stop_on_signals(), timing, args.bodies_hz,
-                 args.telemetry_drop)
+    return serve(ZenohOptions.from_args(args), robot, None, timing, args.bodies_hz, args.telemetry_drop)

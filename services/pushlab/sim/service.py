@@ -38,7 +38,7 @@ from pushlab.robot import JOINT_NAMES, model_xml_path
 from pushlab.sim.run import Run, Timing
 from pushlab.state import JointCommand
 from pushlab.zenoh_config import ZenohOptions, build_config
-from pushlab.zenoh_loop import STOP, Inbox
+from pushlab.zenoh_loop import STOP, Inbox, stop_on_signals
 
 log = logging.getLogger("pushlab.sim")
 JSON = zenoh.Encoding(ENCODING)
@@ -443,10 +443,12 @@ class SimService:
         self.p_status.put(encode("status", body, self.robot))
 
 
-def serve(opts: ZenohOptions, robot: str, stop: threading.Event, timing: Timing | None = None,
+def serve(opts: ZenohOptions, robot: str, stop: threading.Event | None = None, timing: Timing | None = None,
           bodies_hz: float = keys.BODIES_HZ, telemetry_drop: bool = False) -> int:
+    """Run the sim worker of ``robot`` until ``stop`` is set (default: until SIGTERM / SIGINT)."""
     with zenoh.open(build_config(opts)) as session:
         svc = SimService(session, robot, timing, bodies_hz, telemetry_drop)
+        stop = stop or stop_on_signals(svc.inbox)
         svc.declare()
         try:
             svc.run(stop)
