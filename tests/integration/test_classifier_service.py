@@ -13,6 +13,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
+from pushlab.classifier.client import ClassifierError, query
 from pushlab.dataset.generate import generate
 from pushlab.dataset.schema import LABEL_COLUMNS, row_to_jsonable
 from pushlab.dataset.store import read_rows
@@ -176,7 +177,16 @@ def test_bad_requests(server, data):
     assert 'pushlab_classifier_requests_total{status="422"}' in metrics
 
 
-def test_zenoh_queryable_answers_like_rest(server, data):
+@pytest.fixture
+def gait_ready(server, data):
+    """A gait model is served (trained here when the tests before did not run)."""
+    if "gait" not in httpx.get(server.url + "/readyz").json()["models"]:
+        _train_cli(data, "gait", "gait")
+        server.stop()
+        server.start()
+
+
+def test_zenoh_queryable_answers_like_rest(server, data, gait_ready):
     import zenoh
     from pushlab.zenoh_config import ZenohOptions, build_config
 
@@ -186,13 +196,18 @@ def test_zenoh_queryable_answers_like_rest(server, data):
     conf = build_config(ZenohOptions(mode="peer", connect=[loopback_endpoint(server.zport)]))
     with zenoh.open(conf) as s:
         time.sleep(0.5)
-        ok = [r.ok for r in s.get("pushlab/classifier/gait", payload=json.dumps(body), timeout=10) if r.ok]
+        assert query(s, "gait", body, timeout=10)["predictions"] == rest["predictions"]
+        with pytest.raises(ClassifierError) as e:
+            query(s, "gait", {"features": [[float("nan")]]}, timeout=10)
+        assert e.value.status == 422 and "NaN" in e.value.detail
         bad = [r.err for r in s.get("pushlab/classifier/gait", payload=b"{x", timeout=10) if r.err]
-    assert ok and json.loads(ok[0].payload.to_bytes())["predictions"] == rest["predictions"]
-    assert bad and json.loads(bad[0].payload.to_bytes())["status"] == 422
+        assert bad and json.loads(bad[0].payload.to_bytes())["status"] == 422
+        with pytest.raises(ClassifierError) as e:
+            query(s, "nope", {"features": [[1.0]]}, timeout=1)
+        assert e.value.status == 504
 
 
-def test_restart_serves_the_same_model(server):
+def test_restart_serves_the_same_model(server, gait_ready):
     before = httpx.get(server.url + "/v1/models").json()["defaults"]
     server.stop()
     server.start()
