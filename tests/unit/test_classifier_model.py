@@ -123,3 +123,14 @@ def test_single_vector_path_matches_numpy(tmp_path):
     assert small["predictions"] == big["predictions"][:2] or all(
         a["label"] == b["label"] for a, b in zip(small["predictions"], big["predictions"], strict=False)
     )
+
+
+def test_held_out_split_is_by_seed_and_stratified():
+    from pushlab.classifier.train import clustered_classes, split_by_seed
+
+    rows = [{"seed": 100 - i, "push_level": ("low", "high")[i % 2]} for i in range(16)]
+    s = split_by_seed(rows, "push_level", every=4)
+    assert len(s.test) == 4 and {r["push_level"] for r in s.test} == {"low", "high"}
+    assert not {r["seed"] for r in s.test} & {r["seed"] for r in s.train}
+    y = np.array(["a"] * 18 + ["b"] * 1 + ["c"] * 3)
+    assert clustered_classes(y) == ["a", "c"]  # "b" is one row of 22: no cluster of its own
