@@ -147,7 +147,7 @@ def _zenoh_rtt(zport: int, body: bytes, n: int = 300) -> dict:
     return {"n": n, **_pct(lat[20:])}
 
 
-def _episode_split(models: Path, row: dict, n: int = 30) -> dict:
+def _episode_split(models: Path, row: dict, n: int = 30) -> tuple[dict, bytes, object]:
     from pushlab import features as F
     from pushlab.classifier.registry import ModelRegistry
     from pushlab.classifier.store import ModelStore
