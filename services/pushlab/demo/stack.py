@@ -67,7 +67,7 @@ class DemoStack:
         pending = [self._start("sim", ["sim", *self._argv("--robot", self.robot, *sim_extra)]),
                    self._start("controller", ["controller", *self._argv("--robot", self.robot)])]
         if self.recordings is not None:
-            pending.append(self._start("recorder", ["recorder", *self._argv("--out", str(self.recordings))]))
+            pending.append(self._start_recorder(self.recordings))
         if self.models is not None:
             self._start_classifier()
         self.progress("starting sim, controller" + (", recorder" if self.recordings else "")
@@ -81,6 +81,19 @@ class DemoStack:
                 self._drop(svc.name, f"did not start: {str(exc).splitlines()[0]}")
         if "classifier" in self.services:
             self._wait_classifier()
+
+    def _start_recorder(self, out: Path, *extra: str) -> Service:
+        return self._start("recorder", ["recorder", *self._argv("--out", str(out), *extra)])
+
+    def start_recorder(self, out: Path, *extra: str) -> Service:
+        """Start (another) recorder into ``out`` and wait until it subscribes."""
+        svc = self._start_recorder(out, *extra)
+        wait_ready(svc)
+        return svc
+
+    def stop_service(self, name: str) -> int | None:
+        """Stop one service (SIGTERM); its exit code."""
+        return self.services.pop(name).stop()
 
     def _start_classifier(self) -> None:
         port = free_port()

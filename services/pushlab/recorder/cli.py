@@ -1,4 +1,4 @@
-"""``pushlab serve recorder --out DIR [--serve-grpc [PORT]]``."""
+"""``pushlab serve recorder --out DIR [--serve-grpc [PORT]] [--subscribe logged|all]``."""
 
 from __future__ import annotations
 
@@ -20,6 +20,9 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
                    help="keep a recording open this long after its episode ends, for predictions (default 3)")
     p.add_argument("--flush-rows", type=int, default=2000, metavar="N",
                    help="send buffered columns after this many messages (default 2000; also every 0.5 s)")
+    p.add_argument("--subscribe", choices=("logged", "all"), default="logged",
+                   help="logged: pushlab/*/<stream> for each stream it records (default; keeps state and "
+                        "command off its link); all: one subscriber on pushlab/**")
     add_zenoh_args(p)
     p.set_defaults(func=_serve)
 
@@ -34,4 +37,4 @@ def _serve(args: argparse.Namespace) -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     return serve(ZenohOptions.from_args(args), Path(args.out), stop_on_signals(), args.serve_grpc,
-                 args.linger, args.flush_rows)
+                 args.linger, args.flush_rows, args.subscribe)

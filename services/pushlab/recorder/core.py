@@ -80,23 +80,20 @@ class RecorderCore:
         self.closed: list[Closed] = []
         self._done: set[tuple[str, str]] = set()
         self._model_cache: dict[str, RobotModel | None] = {}
+        self._routes: dict[str, tuple[str, str] | str] = {}
         self.counts: Counter[str] = Counter()  # messages by stream
         self.dropped: Counter[str] = Counter()  # messages not logged, by reason
 
     # -- events ------------------------------------------------------------------------------
     def handle(self, key: str, payload: Any) -> None:
         """One sample of ``pushlab/**``."""
-        if key.rpartition("/")[2] in SKIPPED:  # the control loop's own streams: not parsed at all
-            self.counts["skipped"] += 1
+        route = self._routes.get(key)
+        if route is None:
+            route = self._routes[key] = self._route(key)
+        if isinstance(route, str):  # not logged: why
+            (self.counts if route == "skipped" else self.dropped)[route] += 1
             return
-        try:
-            robot, stream = keys.parse_robot_key(key)
-        except ValueError:
-            self.dropped["not_a_robot_key"] += 1
-            return
-        if stream not in _SCHEMA:
-            self.counts["skipped"] += 1
-            return
+        robot, stream = route
         try:
             msg = loads(payload)
         except DecodeError:
@@ -118,6 +115,16 @@ class RecorderCore:
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             self.dropped[f"bad_{stream}"] += 1
             log.warning("recorder: bad %s message for %s/%s: %r", stream, robot, episode, exc)
+
+    def _route(self, key: str) -> tuple[str, str] | str:
+        """``(robot, stream)`` of a key the recorder logs, else the reason it does not (cached per key)."""
+        if key.rpartition("/")[2] in SKIPPED:  # the control loop's own streams: never decoded
+            return "skipped"
+        try:
+            robot, stream = keys.parse_robot_key(key)
+        except ValueError:
+            return "not_a_robot_key"
+        return (robot, stream) if stream in _SCHEMA else "skipped"
 
     def _dispatch(self, o: _Open, stream: str, msg: dict) -> None:
         rec = o.rec

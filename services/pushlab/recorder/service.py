@@ -1,10 +1,17 @@
-"""The recorder's Zenoh edge: one ``FifoChannel`` subscriber on ``pushlab/**``, drained by one loop.
+"""The recorder's Zenoh edge: ``FifoChannel`` subscribers under ``pushlab/**``, drained by one loop.
 
-Zenoh's thread only enqueues samples (the channel's capacity is large, so the sim is never held
+Zenoh's threads only enqueue samples (the channels' capacity is large, so the sim is never held
 back by a full queue); this loop takes them in batches with ``try_recv`` and hands them to
 :class:`~pushlab.recorder.core.RecorderCore`, and between batches does the periodic work
 (timed flushes, closing finished recordings). Model descriptions are fetched with ``get`` on
 ``pushlab/<robot>/model`` from this loop, never from a callback.
+
+Subscriptions (``--subscribe``): ``logged`` (default) declares ``pushlab/*/<stream>`` for each
+stream the recorder logs, so the control loop's own state and command messages (half of all
+samples) never travel to it; ``all`` is one subscriber on ``pushlab/**``. Within one channel
+samples keep their order; across channels the loop drains tick streams first and the episode
+summary last, and a recording stays open ``linger_s`` after its summary, so nothing is lost to
+the interleaving.
 """
 
 from __future__ import annotations
@@ -19,13 +26,14 @@ import zenoh
 from pushlab import keys
 from pushlab.messages import loads
 from pushlab.recorder import model as robot_model
-from pushlab.recorder.core import Closed, RecorderCore
+from pushlab.recorder.core import LOGGED, Closed, RecorderCore
 from pushlab.zenoh_config import LOOPBACK, ZenohOptions, build_config
 
 log = logging.getLogger("pushlab.recorder")
 ROLE = "recorder"
 SUBSCRIPTION = f"{keys.PREFIX}/**"
-CHANNEL_CAPACITY = 1 << 18  # samples; a full channel would push back on the publishers
+SUBSCRIBE_MODES = ("logged", "all")
+CHANNEL_CAPACITY = 1 << 18  # samples per channel; a full channel would push back on the publishers
 BATCH = 4096  # samples handled between two looks at the clock
 IDLE_SLEEP_S = 0.002
 MODEL_TIMEOUT_S = 2.0
@@ -43,6 +51,15 @@ def fetch_model(session: zenoh.Session, robot: str) -> robot_model.RobotModel:
     return robot_model.shipped()
 
 
+def subscription_keys(mode: str) -> list[str]:
+    """Key expressions to subscribe to: one per logged stream (tick streams first), or ``pushlab/**``."""
+    if mode == "all":
+        return [SUBSCRIPTION]
+    if mode != "logged":
+        raise ValueError(f"unknown subscribe mode {mode!r}; one of {SUBSCRIBE_MODES}")
+    return [f"{keys.PREFIX}/*/{stream}" for stream in LOGGED]
+
+
 def grpc_hub(port: int):
     """A gRPC server on 127.0.0.1 that every episode's recording also streams to (live viewing)."""
     import rerun as rr
@@ -54,7 +71,7 @@ def grpc_hub(port: int):
 
 
 def serve(opts: ZenohOptions, out: Path, stop: threading.Event, grpc_port: int | None = None,
-          linger_s: float = 3.0, flush_rows: int = 2000) -> int:
+          linger_s: float = 3.0, flush_rows: int = 2000, subscribe: str = "logged") -> int:
     hub, url = grpc_hub(grpc_port) if grpc_port else (None, None)
 
     def on_closed(c: Closed) -> None:
@@ -63,44 +80,51 @@ def serve(opts: ZenohOptions, out: Path, stop: threading.Event, grpc_port: int |
     with zenoh.open(build_config(opts)) as session:
         core = RecorderCore(out, models=lambda robot: fetch_model(session, robot), flush_rows=flush_rows,
                             linger_s=linger_s, grpc_url=url, on_closed=on_closed)
-        sub = session.declare_subscriber(SUBSCRIPTION, zenoh.handlers.FifoChannel(CHANNEL_CAPACITY))
+        exprs = subscription_keys(subscribe)
+        subs = [session.declare_subscriber(k, zenoh.handlers.FifoChannel(CHANNEL_CAPACITY)) for k in exprs]
         zid = str(session.info.zid())
         token = session.liveliness().declare_token(keys.live_key(ROLE, zid))
-        ready = {"service": ROLE, "zid": zid, "out": str(out), "subscription": SUBSCRIPTION, "grpc": url}
+        ready = {"service": ROLE, "zid": zid, "out": str(out), "subscriptions": exprs, "grpc": url}
         print(json.dumps(ready), flush=True)
         log.info("recorder %s writing %s", zid, out)
         try:
-            run_loop(sub, core, stop)
+            run_loop(subs, core, stop)
         finally:
-            drain(sub, core)
+            drain(subs, core)
             core.close_all()
             token.undeclare()
-            sub.undeclare()
+            for sub in subs:
+                sub.undeclare()
         print(json.dumps({"event": "stopped", **core.stats()}), flush=True)
     del hub
     return 0
 
 
-def run_loop(sub, core: RecorderCore, stop: threading.Event) -> None:
-    """Handle samples until ``stop`` is set."""
-    handle, recv = core.handle, sub.try_recv
+def _take(sub, handle, limit: int) -> int:
+    recv = sub.try_recv
+    n = 0
+    while n < limit:
+        s = recv()
+        if s is None:
+            break
+        handle(str(s.key_expr), s.payload)
+        n += 1
+    return n
+
+
+def run_loop(subs: list, core: RecorderCore, stop: threading.Event) -> None:
+    """Handle samples until ``stop`` is set (each channel in turn, up to ``BATCH`` at a time)."""
+    handle = core.handle
     while not stop.is_set():
-        n = 0
-        while n < BATCH:
-            s = recv()
-            if s is None:
-                break
-            handle(str(s.key_expr), s.payload)
-            n += 1
+        n = sum(_take(sub, handle, BATCH) for sub in subs)
         core.poll()
         if n == 0:
             time.sleep(IDLE_SLEEP_S)
 
 
-def drain(sub, core: RecorderCore) -> int:
+def drain(subs: list, core: RecorderCore) -> int:
     """Handle what is still queued (after a stop), so nothing received is lost."""
-    n = 0
-    while (s := sub.try_recv()) is not None:
-        core.handle(str(s.key_expr), s.payload)
-        n += 1
-    return n
+    total = 0
+    while n := sum(_take(sub, core.handle, BATCH) for sub in subs):
+        total += n
+    return total

@@ -1,0 +1,146 @@
+"""Recorder benchmark: prints one JSON object (run: ``python -m tests.bench.bench_recorder``).
+
+- the demo's episodes over Zenoh (router, sim, controller as processes, lockstep, the demo's own
+  collector subscribed as in ``pushlab demo``) with and without the recorder process, alternating
+  rounds in one run: wall time per simulated second and the ratio (aim <= 1.15);
+- the recorder's CPU while it records (cores, from /proc), and whether it dropped anything
+  (every tick's row is in its file);
+- ``.rrd`` megabytes per simulated minute;
+- the recorder core alone fed an in-process episode: microseconds per tick, ticks/s on one core.
+
+No assertions: numbers only. ``BENCH_ROUNDS`` (default 2) rounds of each condition.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import tempfile
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+ROUNDS = int(os.environ.get("BENCH_ROUNDS", "2"))
+LEVELS = ("low", "medium")
+STEPS = 6
+
+
+def _cpu_s(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _round(session, inbox, stack, episodes) -> tuple[float, float, list]:
+    from pushlab.demo.run import _episode
+
+    wall = sim = 0.0
+    done = []
+    for ep in episodes:
+        col, summary, w = _episode(session, inbox, stack, ep, 120.0)
+        wall += w
+        sim += float(summary["sim_time_s"])
+        done.append((summary["episode_id"], summary["sim_time_s"]))
+    return wall, sim, done
+
+
+def over_zenoh(tmp: Path) -> dict:
+    import zenoh
+    from pushlab import keys
+    from pushlab.config import CONTROL_HZ
+    from pushlab.demo.scenario import ROBOT, scenario
+    from pushlab.demo.stack import DemoStack
+    from pushlab.recorder import layout as L
+    from pushlab.recorder.readback import entity_rows
+    from pushlab.sim.local import wait_for_tokens
+    from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
+    from pushlab.zenoh_loop import Inbox
+
+    episodes = scenario(LEVELS, STEPS, crouch=True)
+    out = tmp / "recordings"
+    res: dict = {"without": [], "with": [], "recorder_cpu_cores": [], "episodes_per_round": len(episodes)}
+    recorded: list = []
+    with DemoStack(ROBOT, tmp / "logs", None, None, lambda m: None) as stack:
+        zopts = ZenohOptions(mode="peer", listen=[loopback_endpoint(free_port())], connect=[stack.endpoint])
+        with zenoh.open(build_config(zopts)) as session:
+            inbox = Inbox()
+            subs = [session.declare_subscriber(keys.robot_key(ROBOT, s), inbox.handler(s))
+                    for s in (keys.STATE, keys.ZMP, keys.COMMAND, keys.EPISODE)]
+            wait_for_tokens(session, [keys.sim_live_key(ROBOT)], [keys.controller_live_selector()])
+            _round(session, inbox, stack, episodes[:1])  # warm-up
+            for _ in range(ROUNDS):
+                wall, sim, _ = _round(session, inbox, stack, episodes)
+                res["without"].append(wall / sim)
+                rec = stack.start_recorder(out)
+                time.sleep(0.5)
+                c0, t0 = _cpu_s(rec.proc.pid), time.perf_counter()
+                wall, sim, done = _round(session, inbox, stack, episodes)
+                res["recorder_cpu_cores"].append((_cpu_s(rec.proc.pid) - c0) / (time.perf_counter() - t0))
+                res["with"].append(wall / sim)
+                recorded += done
+                stack.stop_service("recorder")
+            for s in subs:
+                s.undeclare()
+    files = sorted(out.glob("*.rrd"))
+    sim_total = sum(t for _, t in recorded)
+    missing = 0
+    for ep_id, t in recorded:
+        [f] = [p for p in files if p.name.endswith(f"-{ep_id}.rrd")]
+        rows = entity_rows(f)
+        missing += (round(t * CONTROL_HZ) + 1) - rows.get(L.joint("left_knee"), 0)
+    w, r = min(res["without"]), min(res["with"])
+    return {
+        "wall_per_sim_s_without": [round(x, 4) for x in res["without"]],
+        "wall_per_sim_s_with": [round(x, 4) for x in res["with"]],
+        "ratio_best": round(r / w, 3),
+        "ratio_mean": round(sum(res["with"]) / sum(res["without"]), 3),
+        "ticks_per_wall_s_without": round(CONTROL_HZ / w),
+        "recorder_cpu_cores": [round(x, 3) for x in res["recorder_cpu_cores"]],
+        "recorded_episodes": len(recorded),
+        "missing_ticks": missing,
+        "rrd_mb_per_sim_minute": round(sum(f.stat().st_size for f in files) / 1e6 / sim_total * 60.0, 2),
+    }
+
+
+def core_alone(tmp: Path) -> dict:
+    from pushlab.episode import EpisodeConfig, PushSpec
+    from pushlab.recorder.core import RecorderCore
+    from pushlab.recorder.model import shipped
+    from pushlab.recorder.replay import episode_events
+
+    cfg = EpisodeConfig(gait="normal", steps=STEPS, pushes=[PushSpec("low", 2.5)])
+    events = list(episode_events(cfg))
+    ticks = sum(1 for k, _ in events if k.endswith("/joints"))
+    best = float("inf")
+    for i in range(3):
+        core = RecorderCore(tmp / f"core{i}", models=lambda r: shipped(), linger_s=0)
+        t0 = time.perf_counter()
+        for k, p in events:
+            core.handle(k, p)
+        core.close_all()
+        best = min(best, time.perf_counter() - t0)
+    return {"ticks": ticks, "messages": len(events), "us_per_tick": round(best / ticks * 1e6, 1),
+            "ticks_per_core_s": round(ticks / best)}
+
+
+def main() -> None:
+    tmp = Path(tempfile.mkdtemp(prefix="pushlab-bench-recorder-"))
+    try:
+        out = {
+            "bench": "recorder",
+            "date": datetime.now(UTC).isoformat(timespec="seconds"),
+            "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()},
+            "rounds": ROUNDS,
+            "scenario": {"levels": list(LEVELS), "crouch": True, "steps": STEPS, "clock": "lockstep"},
+            "over_zenoh": over_zenoh(tmp),
+            "core_alone": core_alone(tmp),
+        }
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
