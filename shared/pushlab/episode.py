@@ -15,7 +15,8 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 from pushlab.config import CONTROL_HZ, GAITS, PHYSICS_HZ, PUSH_LEVELS
 from pushlab.state import JointCommand, RobotState
-from pushlab.walking import WalkingController
+from pushlab.recovery import STRATEGY_RANK
+from pushlab.walking import WalkingController, WalkingOptions
 from pushlab.world import PushSpec, World, ZmpMeasurement
 
 STRATEGY_SETS: tuple[str, ...] = ("none", "ankle", "ankle+hip", "ankle+hip+step")
@@ -75,7 +76,13 @@ class EpisodeConfig:
 
 def make_controller(cfg: EpisodeConfig) -> WalkingController:
     """The controller core for an episode (the same object the controller service runs)."""
-    return WalkingController(cfg.gait, steps=cfg.steps, speed=cfg.resolved_speed, control_hz=cfg.control_hz)
+    return WalkingController(
+        cfg.gait,
+        steps=cfg.steps,
+        speed=cfg.resolved_speed,
+        control_hz=cfg.control_hz,
+        options=WalkingOptions(strategies=cfg.strategies),
+    )
 
 
 def make_world(cfg: EpisodeConfig, controller: WalkingController | None = None) -> tuple[World, RobotState]:
@@ -114,7 +121,7 @@ class EpisodeLogger:
                 "region",
                 "strategy",
                 "support",
-                "steps_completed",
+                "steps_completed", "recovery_steps", "cp_margin",
             )
         }
         self._hash = hashlib.sha256()
@@ -133,6 +140,8 @@ class EpisodeLogger:
         r["strategy"].append(cmd.strategy if cmd is not None else "none")
         r["support"].append(cmd.support if cmd is not None else "double")
         r["steps_completed"].append(cmd.steps_completed if cmd is not None else 0)
+        r["recovery_steps"].append(cmd.recovery_steps if cmd is not None else 0)
+        r["cp_margin"].append(math.nan if meas.cp_margin is None else meas.cp_margin)
         for k in HASHED_FIELDS:
             self._hash.update(np.asarray(getattr(state, k), dtype=np.float64).tobytes())
 
@@ -147,6 +156,15 @@ class EpisodeLogger:
             if k in ("region", "strategy", "support"):
                 out[k] = out[k].astype(str)
         out["steps_completed"] = out["steps_completed"].astype(int)
+        out["recovery_steps"] = out["recovery_steps"].astype(int)
+        return out
+
+    def push_outcomes(self, log: dict, pushes: list, fell: bool) -> list[dict]:
+        records = [p.to_dict() if hasattr(p, "to_dict") else dict(p) for p in pushes]
+        out = []
+        for i, p in enumerate(records):
+            t_next = records[i + 1]["time_s"] if i + 1 < len(records) else math.inf
+            out.append(_push_outcome(log, p, t_next, fell, self.cfg.steps))
         return out
 
     def summary(self, pushes: list, fell: bool, wall_time_s: float, extra: dict | None = None) -> dict:
@@ -176,12 +194,27 @@ class EpisodeLogger:
             "zmp_tracking_rms_m": float(np.sqrt(np.mean(np.sum(err[valid] ** 2, axis=1))))
             if valid.any()
             else None,
-            "pushes": [p.to_dict() if hasattr(p, "to_dict") else dict(p) for p in pushes],
+            "pushes": self.push_outcomes(log, pushes, fell),
             "trajectory_sha256": self.trajectory_sha256,
         }
         if extra:
             out.update(extra)
         return out
+
+
+def _push_outcome(log: dict, push: dict, t_next: float, fell: bool, steps_planned: int) -> dict:
+    """What the controller did about one push: strongest strategy, steps, margin, recovered."""
+    window = (log["t"] >= push["time_s"]) & (log["t"] < t_next)
+    strategies = [s for s in log["strategy"][window] if s in STRATEGY_RANK]
+    strongest = max(strategies, key=STRATEGY_RANK.get, default="walk")
+    steps = log["recovery_steps"][window]
+    margin = log["cp_margin"][window]
+    out = dict(push)
+    out["strategy"] = "ankle" if strongest == "walk" else strongest  # the ankles always act
+    out["steps_taken"] = int(steps[-1] - steps[0]) if len(steps) else 0
+    out["recovered"] = bool(not fell and log["steps_completed"][-1] >= steps_planned)
+    out["capture_point_margin_m"] = float(np.nanmin(margin)) if np.any(np.isfinite(margin)) else None
+    return out
 
 
 @dataclass

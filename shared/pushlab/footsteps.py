@@ -30,6 +30,7 @@ class Phase:
     swing_from: np.ndarray | None = None  # single support: swing sole start (x, y)
     swing_to: np.ndarray | None = None  # single support: swing sole target (x, y)
     recovery: bool = False  # a step inserted by the step strategy
+    swing_z0: float = 0.0  # height of the swing sole when the phase starts (a re-planned swing)
 
     @property
     def duration(self) -> float:
@@ -68,42 +69,6 @@ class FootstepPlan:
             ref[sel] = ph.zmp_from + (ph.zmp_to - ph.zmp_from) * s
         return ref
 
-    def foot_trajectories(self, dt: float, n: int, swing_height: float) -> dict[str, np.ndarray]:
-        """Sole centre positions (n, 3) of both feet at k * dt (stance feet still, swing per profile)."""
-        first = next((ph for ph in self.phases if ph.kind == "single"), None)
-        feet = {}
-        for leg in ("left", "right"):
-            start = None
-            for ph in self.phases:
-                if ph.kind == "single" and ph.stance != leg:
-                    start = ph.swing_from
-                    break
-                if ph.kind == "single" and ph.stance == leg:
-                    start = ph.zmp_from
-                    break
-            feet[leg] = np.array([*start, 0.0]) if start is not None else None
-        if first is None:
-            mid = self.phases[0].zmp_from
-            return {leg: np.tile([mid[0], mid[1], 0.0], (n, 1)) for leg in ("left", "right")}
-        out = {leg: np.empty((n, 3)) for leg in ("left", "right")}
-        t = np.arange(n) * dt
-        for leg in ("left", "right"):
-            out[leg][:] = feet[leg]
-        for ph in self.phases:
-            if ph.kind != "single":
-                continue
-            leg = other(ph.stance)
-            sel = t >= ph.t0 - 1e-9
-            during = sel & (t < ph.t1 - 1e-9)
-            after = t >= ph.t1 - 1e-9
-            s = np.clip((t[during] + dt - ph.t0) / ph.duration, 0.0, 1.0)
-            hor = s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
-            out[leg][during, :2] = ph.swing_from + np.outer(hor, ph.swing_to - ph.swing_from)
-            out[leg][during, 2] = swing_height * 64.0 * (s * (1.0 - s)) ** 3
-            out[leg][after, :2] = ph.swing_to
-            out[leg][after, 2] = 0.0
-        return out
-
 
 def plan_walk(
     gait: Gait, steps: int, speed: float, first_swing: str = "right", x0: float = 0.0
@@ -114,37 +79,38 @@ def plan_walk(
     last step brings it beside the stance foot.
     """
     half_w = gait.step_width / 2.0
-    y = {"left": half_w, "right": -half_w}
-    feet = {"left": np.array([x0, y["left"]]), "right": np.array([x0, y["right"]])}
-    length = gait.step_length(speed)
-    t_ss = gait.step_period * (1.0 - gait.double_support_ratio)
-    t_ds = gait.step_period * gait.double_support_ratio
+    feet = {"left": np.array([x0, half_w]), "right": np.array([x0, -half_w])}
     mid = (feet["left"] + feet["right"]) / 2.0
     phases = [Phase("double", 0.0, SETTLE_S, mid, mid)]
-    swing = first_swing
-    stance = other(swing)
     t = SETTLE_S
     if steps == 0:
         phases.append(Phase("double", t, t + STAND_AFTER_S, mid, mid))
         return FootstepPlan(phases)
-    phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[stance].copy()))
-    t += FIRST_SHIFT_S
+    phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[other(first_swing)].copy()))
+    append_steps(phases, gait, speed, t + FIRST_SHIFT_S, feet, first_swing, steps)
+    return FootstepPlan(phases)
+
+
+def append_steps(
+    phases: list[Phase], gait: Gait, speed: float, t: float, feet: dict[str, np.ndarray], swing: str, steps: int
+) -> float:
+    """Append ``steps`` steps starting with ``swing`` at time ``t`` from ``feet`` (x, y each).
+
+    Each step lands one step length ahead of the stance foot at the gait's step width from it;
+    the last lands beside it, then the robot shifts its weight between the feet and stands.
+    Returns the end time. ``feet`` is updated to the final footholds.
+    """
+    length = gait.step_length(speed)
+    t_ss = gait.step_period * (1.0 - gait.double_support_ratio)
+    t_ds = gait.step_period * gait.double_support_ratio
     for i in range(steps):
         stance = other(swing)
         last = i == steps - 1
-        target_x = feet[stance][0] + (0.0 if last else length)
-        target = np.array([target_x, y[swing]])
+        side = 1.0 if swing == "left" else -1.0
+        target = np.array([feet[stance][0] + (0.0 if last else length), feet[stance][1] + side * gait.step_width])
         phases.append(
-            Phase(
-                "single",
-                t,
-                t + t_ss,
-                feet[stance].copy(),
-                feet[stance].copy(),
-                stance=stance,
-                swing_from=feet[swing].copy(),
-                swing_to=target.copy(),
-            )
+            Phase("single", t, t + t_ss, feet[stance].copy(), feet[stance].copy(), stance=stance,
+                  swing_from=feet[swing].copy(), swing_to=target.copy())
         )
         t += t_ss
         feet[swing] = target
@@ -158,7 +124,29 @@ def plan_walk(
             phases.append(Phase("double", t, t + t_ds, feet[stance].copy(), target.copy()))
             t += t_ds
         swing = stance
-    return FootstepPlan(phases)
+    if steps == 0:
+        mid = (feet["left"] + feet["right"]) / 2.0
+        phases.append(Phase("double", t, t + FINAL_SHIFT_S, phases[-1].zmp_to.copy(), mid))
+        t += FINAL_SHIFT_S
+        phases.append(Phase("double", t, t + STAND_AFTER_S, mid, mid))
+        t += STAND_AFTER_S
+    return t
+
+
+def append_pause_and_walk(
+    phases: list[Phase], gait: Gait, speed: float, t: float, feet: dict[str, np.ndarray], steps: int, pause_s: float
+) -> float:
+    """Bring the ZMP between the feet, stand ``pause_s``, then walk ``steps`` more from the rear foot."""
+    mid = (feet["left"] + feet["right"]) / 2.0
+    phases.append(Phase("double", t, t + FINAL_SHIFT_S, phases[-1].zmp_to.copy(), mid))
+    t += FINAL_SHIFT_S
+    phases.append(Phase("double", t, t + pause_s, mid, mid))
+    t += pause_s
+    if steps <= 0:
+        return t
+    swing = "left" if feet["left"][0] < feet["right"][0] else "right"
+    phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[other(swing)].copy()))
+    return append_steps(phases, gait, speed, t + FIRST_SHIFT_S, feet, swing, steps)
 
 
 def swing_profile(s: float) -> tuple[float, float]:

@@ -75,6 +75,7 @@ class PreviewController:
         """Restart from a (measured) COM state, keeping the preview servo consistent with it."""
         self.state[:, 0] = com_xy
         self.state[:, 1] = 0.0 if com_vel_xy is None else com_vel_xy
+        self.err_sum[:] = 0.0
         if zmp_xy is not None:  # acceleration that makes the table-cart ZMP equal zmp_xy
             self.state[:, 2] = (self.state[:, 0] - zmp_xy) * GRAVITY / self.g.z_c
         else:

@@ -66,6 +66,7 @@ class JointCommand:
     com_ref: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     support: str = "double"  # double | left | right (planned)
     steps_completed: int = 0
+    recovery_steps: int = 0  # capture steps inserted so far
     done: bool = False  # the walk plan is finished and the robot stands
 
     def to_dict(self) -> dict:

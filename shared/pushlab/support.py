@@ -73,6 +73,24 @@ def signed_distance(polygon: Sequence[Point], p: Sequence[float]) -> float:
     return -min(_segment_distance(p, polygon[i], polygon[(i + 1) % n]) for i in range(n))
 
 
+def ray_exit_distance(polygon: Sequence[Point], p: Sequence[float], direction: Sequence[float]) -> float:
+    """Distance from ``p`` (inside) along the unit ``direction`` to the polygon's boundary; 0 outside."""
+    best = math.inf
+    n = len(polygon)
+    for i in range(n):
+        a, b = polygon[i], polygon[(i + 1) % n]
+        ex, ey = b[0] - a[0], b[1] - a[1]
+        den = direction[0] * ey - direction[1] * ex
+        if abs(den) < 1e-12:
+            continue
+        wx, wy = a[0] - p[0], a[1] - p[1]
+        s = (wx * ey - wy * ex) / den  # along the ray
+        u = (wx * direction[1] - wy * direction[0]) / den  # along the edge
+        if s >= 0.0 and -1e-9 <= u <= 1.0 + 1e-9:
+            best = min(best, s)
+    return 0.0 if best == math.inf or signed_distance(polygon, p) < 0.0 else best
+
+
 def support_polygon(soles: Sequence[Sole], half_length: float, half_width: float, margin: float = 0.0):
     """Polygon of the soles in contact, each shrunk by ``margin``; None without contact."""
     if not soles:

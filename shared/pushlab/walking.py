@@ -1,4 +1,5 @@
-"""The walking controller core: preview-control COM pattern, swing feet, leg IK, stabiliser.
+"""The walking controller core: preview-control COM pattern, swing feet, leg IK, stabiliser and
+push recovery (ankle, hip and step strategies chosen by capturability).
 
 ``WalkingController.step(state) -> JointCommand`` is plain synchronous code: the in-process
 episode, the controller service and the dataset sweeps all call it, so they agree bit for bit.
@@ -11,34 +12,67 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+
 from pushlab import robot
-from pushlab.config import CONTROL_HZ, GAITS, GRAVITY, Gait
-from pushlab.footsteps import FootstepPlan, Phase, plan_walk, swing_profile
+from pushlab.capturability import hip_capacity
+from pushlab.config import CONTACT_FRACTION, CONTROL_HZ, GAITS, GRAVITY, SAFE_MARGIN_M, Gait
+from pushlab.footsteps import (
+    FootstepPlan,
+    Phase,
+    append_pause_and_walk,
+    append_steps,
+    other,
+    plan_walk,
+    swing_profile,
+)
 from pushlab.kinematics import leg_ik
 from pushlab.preview import PreviewController, preview_gains
+from pushlab.recovery import (
+    STRATEGY_RANK,
+    HipStrategy,
+    PushDetector,
+    capture_step_target,
+    hip_plan,
+    strategies_allowed,
+)
 from pushlab.stabilizer import Stabilizer, StabilizerGains
+from pushlab.support import ray_exit_distance, signed_distance, support_polygon
 from pushlab.state import JointCommand, RobotState
 
 LEG_SLICE = {"left": slice(0, 6), "right": slice(6, 12)}
+HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 1, 2, 4, 5  # offsets inside a leg's slice
 # Servo stiffness (N m / rad) and damping (N m s / rad) per leg joint, LEG_JOINTS order.
 KP_LEG = np.array([1500.0, 5000.0, 5000.0, 5000.0, 3000.0, 2500.0])
 KD_LEG = np.array([15.0, 40.0, 40.0, 40.0, 25.0, 20.0])
 PREVIEW_HORIZON_S = 1.6
+RECOVERY_WINDOW_S = 2.0  # after a push: COM-offset learning paused, strategy reported
+RECOVERY_DS_S = 0.15  # double support after a recovery step
+RECOVERY_SWING_HEIGHT_M = 0.04
+MAX_RECOVERY_STEPS = 4
+MIN_RECOVERY_SWING_S = 0.25
+MAX_RECOVERY_SWING_S = 0.40
+ANKLE_BIAS_MAX = 0.08  # rad: keeps the ankle strategy's torque within what the sole can carry
+ANKLE_USE = 0.8  # fraction of the CoP reach the ankle strategy is trusted with
+DECIDE_AFTER_S = 0.06  # the strategy is chosen once the push is over (or this long after detection)
 
 
 @dataclass
 class WalkingOptions:
     """Switches of the walking controller (the feedback gains live in StabilizerGains)."""
 
-    #: solve the swing leg against the measured trunk orientation (keeps the swing sole level)
-    swing_attitude: bool = False
-    #: move the trunk so the whole-body COM (swing leg included) follows the pattern
-    track_full_com: bool = False
     stabilize: bool = True
-    #: mass (kg) of each leg lumped at its sole in the ZMP model (0: single-mass LIPM)
-    foot_mass: float = 0.0
     #: time constant (s) of the trunk-to-COM offset learnt from the measured COM (0: off)
     com_adapt_s: float = 3.0
+    #: strategy set: none | ankle | ankle+hip | ankle+hip+step
+    strategies: str = "ankle+hip+step"
+    resync: bool = True
+    recovery_ik: bool = True
+    soft_ankle_kp: float = 200.0
+    #: ankle strategy gain: rad of ankle bias per metre of capture-point error (negative: the
+    #: ankles yield to the push, so the servos do not drive the CoP onto the toe and tip the sole)
+    ankle_cp_gain: float = 0.0
+    #: after a capture step: stand this long (s) before walking on (0: walk on at once)
+    pause_after_step: float = 0.5
     gains: StabilizerGains = field(default_factory=StabilizerGains)
 
 
@@ -111,23 +145,17 @@ class WalkingController:
         self.stab = Stabilizer(self.opt.gains, self.dt)
         self.posture = PostureModel()
         self.sole_offset = np.array([self.geo.sole_center_x, 0.0, -self.geo.ankle_height])
+        self.steps_planned = steps
         self.plan = plan_walk(self.gait, steps, self.speed)
-        self.feet = {
-            leg: np.array([*self.plan.phases[0].zmp_from, 0.0]) for leg in robot.LEGS
-        }  # placeholder, set below
         half_w = self.gait.step_width / 2.0
         self.feet = {"left": np.array([0.0, half_w, 0.0]), "right": np.array([0.0, -half_w, 0.0])}
         q0, base0, com0 = self._stand_pose()
         self.q0, self.base0 = q0, base0
         self.z_c = float(com0[2])
         self.omega = math.sqrt(GRAVITY / self.z_c)
-        self.foot_mass = self.opt.foot_mass
-        mb = self.geo.mass - 2.0 * self.foot_mass
-        body0 = (self.geo.mass * com0 - self.foot_mass * (self.feet["left"] + self.feet["right"])) / mb
-        self.z_body = float(body0[2])
-        self.gains = preview_gains(self.dt, self.z_body, PREVIEW_HORIZON_S)
-        self.preview = PreviewController(self.gains, body0[:2])
-        self.com_offset = body0 - base0  # LIPM body mass minus pelvis
+        self.gains = preview_gains(self.dt, self.z_c, PREVIEW_HORIZON_S)
+        self.preview = PreviewController(self.gains, com0[:2])
+        self.com_offset = com0 - base0  # COM minus pelvis of the commanded posture
         self._rebuild_reference()
         self.k = 0
         self.steps_completed = 0
@@ -135,6 +163,17 @@ class WalkingController:
         self._q_prev = q0.copy()
         self._com_cmd_prev = com0[:2].copy()
         self.done = False
+        # push recovery
+        self.allowed = strategies_allowed(self.opt.strategies)
+        self.detector = PushDetector(self.dt)
+        self.hip = HipStrategy()
+        self.recovery_steps = 0
+        self._recover_until = -math.inf
+        self._pending_since: float | None = None
+        self._strategy = "walk"
+        self._hip_capture: np.ndarray | None = None
+        self._check_after_landing = False
+        self._soft_ankle_until = -math.inf
 
     # -- setup ---------------------------------------------------------------------------------
     def _stand_pose(self):
@@ -152,52 +191,23 @@ class WalkingController:
         return InitialPose(list(map(float, self.base0)), [1.0, 0.0, 0.0, 0.0], list(map(float, self.q0)))
 
     def _rebuild_reference(self) -> None:
-        """ZMP references: the plan's (for the whole robot) and the body mass's (for the preview).
-
-        Two-mass-per-leg model: each leg's lower part is lumped at its sole (``foot_mass``), the
-        rest of the robot is the LIPM body. The body's ZMP reference is chosen so that the ZMP of
-        body plus feet equals the plan's, which cancels the swing leg's share of the ZMP.
-        """
-        t_end = self.plan.end_time + PREVIEW_HORIZON_S + self.dt
-        self.zmp_ref = self.plan.zmp_reference(self.dt, t_end)
-        n = len(self.zmp_ref)
-        self.foot_traj = self.plan.foot_trajectories(self.dt, n, self.gait.swing_height)
-        mf, mb = self.foot_mass, self.geo.mass - 2.0 * self.foot_mass
-        num = self.zmp_ref * self.geo.mass * GRAVITY
-        den = np.full(n, mb * GRAVITY)
-        for leg in robot.LEGS:
-            x = self.foot_traj[leg]
-            acc = np.zeros_like(x)
-            acc[1:-1] = (x[2:] - 2.0 * x[1:-1] + x[:-2]) / self.dt**2
-            gz = GRAVITY + acc[:, 2]
-            num -= mf * (x[:, :2] * gz[:, None] - x[:, 2:3] * acc[:, :2])
-            num += self.zmp_ref * (mf * gz[:, None] - mf * GRAVITY)
-        self.body_zmp_ref = num / den[:, None] if self.foot_mass > 0 else self.zmp_ref
+        self.zmp_ref = self.plan.zmp_reference(self.dt, self.plan.end_time + PREVIEW_HORIZON_S + self.dt)
 
     # -- kinematics ----------------------------------------------------------------------------
-    def _ik(
-        self,
-        base: np.ndarray,
-        left_sole: np.ndarray,
-        right_sole: np.ndarray,
-        trunk_rot: dict[str, np.ndarray] | None = None,
-    ) -> np.ndarray:
-        """Joint angles for level soles at the given centres below a trunk at ``base``.
-
-        ``trunk_rot`` gives, per leg, the trunk orientation to solve against (upright when
-        absent): a swing leg solved against the measured trunk keeps its foot level in the world.
-        """
+    def _ik(self, base: np.ndarray, left_sole: np.ndarray, right_sole: np.ndarray) -> np.ndarray:
+        """Joint angles for level soles at the given centres below an upright trunk at ``base``."""
         q = np.empty(robot.NUM_JOINTS)
-        eye = np.eye(3)
         for leg, sole in (("left", left_sole), ("right", right_sole)):
-            side = 1.0 if leg == "left" else -1.0
-            rot = eye if trunk_rot is None else trunk_rot.get(leg, eye)
-            hip = base + rot @ np.array([0.0, side * self.geo.hip_offset_y, 0.0])
-            ankle = sole - self.sole_offset
-            q[LEG_SLICE[leg]] = leg_ik(hip, rot, ankle, eye, self.geo.thigh, self.geo.shank, clamp=True)
+            q[LEG_SLICE[leg]] = self._leg_ik(leg, base, np.eye(3), sole)
         return q
 
-    def _left_share(self, ph: Phase, t: float, support: str, zmp_ref: np.ndarray) -> float:
+    def _leg_ik(self, leg: str, base: np.ndarray, trunk_rot: np.ndarray, sole: np.ndarray) -> np.ndarray:
+        side = 1.0 if leg == "left" else -1.0
+        hip = base + trunk_rot @ np.array([0.0, side * self.geo.hip_offset_y, 0.0])
+        ankle = sole - self.sole_offset
+        return leg_ik(hip, trunk_rot, ankle, np.eye(3), self.geo.thigh, self.geo.shank, clamp=True)
+
+    def _left_share(self, support: str, zmp_ref: np.ndarray) -> float:
         """Fraction of the weight on the left sole: from the ZMP reference between the soles."""
         if support != "double":
             return 1.0 if support == "left" else 0.0
@@ -208,88 +218,98 @@ class WalkingController:
 
     # -- the control tick ----------------------------------------------------------------------
     def step(self, state: RobotState) -> JointCommand:
+        t = self.k * self.dt
+        self._advance_phase(t)
+        com = np.asarray(state.com[:2])
+        com_vel = np.asarray(state.com_vel[:2])
+        xi_meas = com + com_vel / self.omega
+        pattern = self.preview.state  # the pattern at time t
+        xi_ref = pattern[:, 0] + pattern[:, 1] / self.omega
+        self._xi_err = xi_meas - xi_ref
+        if self.allowed:
+            self._recovery_tick(t, state, xi_meas, self._xi_err, pattern[:, 2])
+
         k = self.k
-        t = k * self.dt
         n = self.gains.horizon
         last = len(self.zmp_ref) - 1
-        body_ref = self.body_zmp_ref
-        future = body_ref[min(k + 1, last) : min(k + 1 + n, last + 1)]
+        future = self.zmp_ref[min(k + 1, last) : min(k + 1 + n, last + 1)]
         if len(future) < n:
-            future = np.vstack([future, np.repeat(body_ref[-1:], n - len(future), axis=0)])
+            future = np.vstack([future, np.repeat(self.zmp_ref[-1:], n - len(future), axis=0)])
         ref_now = self.zmp_ref[min(k, last)]
-        c = self.preview.step(body_ref[min(k, last)], future)  # (2, 3) -> state at t + dt
-        com_ref_xy = c[:, 0]
-        com_vel_ref = c[:, 1]
+        com_ref_xy = self.preview.step(ref_now, future)[:, 0]
 
-        i = self.plan.phase_at(t)
-        ph = self.plan.phases[i]
-        if i != self._phase_index:
-            prev = self.plan.phases[self._phase_index]
-            if prev.kind == "single":
-                self.steps_completed += 1
-                self.feet[other_leg(prev.stance)][:2] = prev.swing_to
-            self._phase_index = i
+        ph = self.plan.phases[self._phase_index]
         left, right = self.feet["left"].copy(), self.feet["right"].copy()
         support = "double"
         if ph.kind == "single":
             support = ph.stance
-            s = (t + self.dt - ph.t0) / ph.duration
-            hor, height = swing_profile(s)
+            hor, height = swing_profile((t + self.dt - ph.t0) / ph.duration)
             pos = ph.swing_from + (ph.swing_to - ph.swing_from) * hor
-            swing = np.array([pos[0], pos[1], self.gait.swing_height * height])
+            lift = RECOVERY_SWING_HEIGHT_M if ph.recovery else self.gait.swing_height
+            swing = np.array([pos[0], pos[1], (1.0 - hor) * ph.swing_z0 + lift * height])
             if ph.stance == "left":
                 right = swing
             else:
                 left = swing
 
-        share_left = self._left_share(ph, t, support, ref_now)
+        share_left = self._left_share(support, ref_now)
         fb = None
         if self.opt.stabilize:
-            cop_ref = {leg: None for leg in robot.LEGS}
-            for leg in robot.LEGS:
-                if support == leg:
-                    cop_ref[leg] = ref_now
-                elif support == "double":
-                    cop_ref[leg] = self.feet[leg][:2]
+            cop_ref = {leg: (ref_now if support == leg else None) for leg in robot.LEGS}
             fb = self.stab.update(state.foot_cop, state.foot_force, cop_ref, share_left, support == "double")
             left[2] += fb.foot_dz["left"]
             right[2] += fb.foot_dz["right"]
 
-        if self.opt.com_adapt_s > 0.0:  # learn the trunk-to-COM offset from the measured COM
-            err = np.asarray(state.com[:2]) - self._com_cmd_prev
-            self.com_offset[:2] += (self.dt / self.opt.com_adapt_s) * err
-        base = np.array(
-            [com_ref_xy[0] - self.com_offset[0], com_ref_xy[1] - self.com_offset[1], self.gait.hip_height]
-        )
-        mf = self.foot_mass
-        full_com_ref = ((self.geo.mass - 2.0 * mf) * com_ref_xy + mf * (left[:2] + right[:2])) / self.geo.mass
-        self._com_cmd_prev = full_com_ref
+        if self.opt.com_adapt_s > 0.0 and t >= self._recover_until:  # learn the trunk-to-COM offset
+            self.com_offset[:2] += (self.dt / self.opt.com_adapt_s) * (com - self._com_cmd_prev)
+        base = np.array([com_ref_xy[0] - self.com_offset[0], com_ref_xy[1] - self.com_offset[1], self.gait.hip_height])
+        self._com_cmd_prev = com_ref_xy.copy()
         q_des = self._ik(base, left, right)
-        if self.opt.track_full_com:
-            self.com_offset = self.posture.com(base, q_des) - base
-        if support in robot.LEGS and self.opt.swing_attitude:
-            swing_leg = other_leg(support)
-            rot = quat_to_mat(state.base_quat)
-            q_sw = self._ik(base, left, right, {swing_leg: rot})
-            q_des[LEG_SLICE[swing_leg]] = q_sw[LEG_SLICE[swing_leg]]
+        if support in robot.LEGS and self._strategy != "walk" and self.opt.recovery_ik:
+            # recovering: place the swing sole in the world from the measured trunk pose, so a
+            # trunk leaning over its stance toe does not drive the swing foot into the floor
+            swing_leg = other(support)
+            sole = left if swing_leg == "left" else right
+            q_des[LEG_SLICE[swing_leg]] = self._leg_ik(
+                swing_leg, np.asarray(state.base_pos), quat_to_mat(state.base_quat), sole
+            )
+        kp = np.concatenate([KP_LEG, KP_LEG])
+        kd = np.concatenate([KD_LEG, KD_LEG])
+        hip_active = self.hip.active
         if fb is not None:
             roll, pitch = trunk_roll_pitch(state.base_quat)
+            trunk_gain = 0.0 if hip_active else self.opt.gains.trunk
             for leg in robot.LEGS:
-                sl = LEG_SLICE[leg]
-                q_des[sl.start + 4] += fb.ankle_pitch[leg]
-                q_des[sl.start + 5] += fb.ankle_roll[leg]
+                s0 = LEG_SLICE[leg].start
+                q_des[s0 + ANKLE_PITCH] += fb.ankle_pitch[leg]
+                q_des[s0 + ANKLE_ROLL] += fb.ankle_roll[leg]
                 if support in ("double", leg):
-                    q_des[sl.start + 1] += self.opt.gains.trunk * roll
-                    q_des[sl.start + 2] += self.opt.gains.trunk * pitch
+                    q_des[s0 + HIP_ROLL] += trunk_gain * roll
+                    q_des[s0 + HIP_PITCH] += trunk_gain * pitch
+
+        if self._strategy != "walk" and self.opt.ankle_cp_gain != 0.0:
+            # the paper's ankle strategy, delta_theta_ankle = x_ankle: a pitch / roll bias from the
+            # capture-point error, saturated so the CoP stays inside the sole
+            bias = np.clip(self.opt.ankle_cp_gain * self._xi_err, -ANKLE_BIAS_MAX, ANKLE_BIAS_MAX)
+            for leg in robot.LEGS:
+                if support in ("double", leg):
+                    s0 = LEG_SLICE[leg].start
+                    q_des[s0 + ANKLE_PITCH] += bias[0]
+                    q_des[s0 + ANKLE_ROLL] -= bias[1]
+        if t < self._soft_ankle_until and support in robot.LEGS:
+            s0 = LEG_SLICE[support].start  # a compliant stance ankle keeps the sole flat while stepping
+            kp[s0 + ANKLE_PITCH] = kp[s0 + ANKLE_ROLL] = self.opt.soft_ankle_kp
+        self.posture.com(base, q_des)  # the gravity torques below are for the commanded posture
+        tau_ff = self.posture.gravity_torques(share_left)
+        if hip_active:
+            self._apply_hip(t, state, support, q_des, kp, tau_ff)
 
         qd_des = (q_des - self._q_prev) / self.dt if k > 0 else np.zeros_like(q_des)
         self._q_prev = q_des
         self.k += 1
         self.done = t >= self.plan.end_time
-        self.posture.com(base, q_des)  # the gravity torques below are for the commanded posture
-        tau_ff = self.posture.gravity_torques(share_left)
-        kp = np.concatenate([KP_LEG, KP_LEG])
-        kd = np.concatenate([KD_LEG, KD_LEG])
+        if self._strategy != "walk" and t >= self._recover_until and not hip_active and not ph.recovery:
+            self._strategy = "walk"
         return JointCommand(
             seq=state.seq,
             q_des=q_des.tolist(),
@@ -297,13 +317,163 @@ class WalkingController:
             kp=kp.tolist(),
             kd=kd.tolist(),
             tau_ff=tau_ff.tolist(),
-            strategy="walk",
+            strategy=self._strategy,
             zmp_ref=[float(v) for v in ref_now],
-            com_ref=[float(full_com_ref[0]), float(full_com_ref[1]), self.z_c],
+            com_ref=[float(com_ref_xy[0]), float(com_ref_xy[1]), self.z_c],
             support=support,
             steps_completed=self.steps_completed,
+            recovery_steps=self.recovery_steps,
             done=self.done,
         )
+
+    def _advance_phase(self, t: float) -> None:
+        i = self.plan.phase_at(t)
+        while self._phase_index < i:  # footsteps completed since the last tick
+            prev = self.plan.phases[self._phase_index]
+            if prev.kind == "single":
+                self.steps_completed += 1
+                self.feet[other(prev.stance)][:2] = prev.swing_to
+                if prev.recovery:
+                    self._check_after_landing = True
+            self._phase_index += 1
+
+    # -- push recovery -------------------------------------------------------------------------
+    def _recovery_tick(self, t: float, state: RobotState, xi: np.ndarray, xi_err: np.ndarray, acc_ref: np.ndarray):
+        accel_h = horizontal_accel(state.base_quat, state.accel)
+        # while recovering, landing impacts would read as pushes: the landing check takes over
+        if t >= self._recover_until and self.detector.update(t, accel_h, acc_ref, xi_err):
+            self._pending_since = t
+            self._set_strategy("ankle", t)
+        if self._pending_since is not None:
+            jump = float(np.hypot(*(accel_h - acc_ref)))
+            if jump < 0.5 * self.detector.accel_threshold or t - self._pending_since >= DECIDE_AFTER_S:
+                self._pending_since = None
+                self._decide(t, state, xi, xi_err)
+        elif self._check_after_landing:
+            # a capture step has landed: one more if the capture point is not over the new support
+            self._check_after_landing = False
+            if self.recovery_steps < MAX_RECOVERY_STEPS and "step" in self.allowed:
+                soles = [(self.feet[leg][:2], 0.0) for leg in robot.LEGS]
+                g = self.geo
+                poly = support_polygon(soles, g.sole_half_length, g.sole_half_width, SAFE_MARGIN_M)
+                if signed_distance(poly, xi) < 0.0:
+                    self._capture_step(t, state, xi_err)
+
+    def _set_strategy(self, name: str, t: float) -> None:
+        if STRATEGY_RANK[name] >= STRATEGY_RANK[self._strategy] or t >= self._recover_until:
+            self._strategy = name
+        self._recover_until = max(self._recover_until, t + RECOVERY_WINDOW_S)
+
+    def _resync(self, state: RobotState) -> None:
+        """Restart the pattern from the measured COM state (the ankle strategy's first move)."""
+        if not self.opt.resync:
+            return
+        zmp = None if state.zmp is None else np.asarray(state.zmp)
+        self.preview.reset(np.asarray(state.com[:2]), np.asarray(state.com_vel[:2]), zmp)
+
+    def _ankle_reach(self, direction: np.ndarray) -> float:
+        """How far the CoP can go from the current ZMP reference along ``direction`` (safe soles)."""
+        k = min(self.k, len(self.zmp_ref) - 1)
+        ph = self.plan.phases[self._phase_index]
+        legs = [ph.stance] if ph.kind == "single" else list(robot.LEGS)
+        soles = [(self.feet[leg][:2], 0.0) for leg in legs]
+        g = self.geo
+        poly = support_polygon(soles, g.sole_half_length, g.sole_half_width, SAFE_MARGIN_M)
+        return ray_exit_distance(poly, self.zmp_ref[k], direction)
+
+    def _decide(self, t: float, state: RobotState, xi: np.ndarray, xi_err: np.ndarray) -> None:
+        """Choose the strategy once the push is over: ankle, ankle + hip, or a capture step."""
+        err = float(np.hypot(*xi_err))
+        if err < 1e-6:
+            return
+        direction = xi_err / err
+        reach = self._ankle_reach(direction)
+        torque = self._hip_torque_limit(state)
+        hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
+        if err <= ANKLE_USE * reach or self.allowed == {"ankle"}:
+            return
+        if "step" in self.allowed and err > ANKLE_USE * reach + hip_extra:
+            self._capture_step(t, state, xi_err)
+            return
+        if "hip" in self.allowed:
+            tau, t1 = hip_plan(self.omega, err - ANKLE_USE * reach, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
+            self.hip.start(t, direction, tau, t1)
+            self._hip_capture = np.asarray(state.q).copy()
+            self._set_strategy("hip", t)
+
+    def _hip_torque_limit(self, state: RobotState) -> float:
+        limit = self.geo.torque_limits[robot.joint_index("left_hip_pitch")]
+        loaded = sum(f > CONTACT_FRACTION * self.geo.mass * GRAVITY for f in state.foot_force)
+        return 0.9 * limit * max(1, loaded)
+
+    def _apply_hip(self, t, state, support, q_des, kp, tau_ff) -> None:
+        """Bang-bang trunk torque through the loaded hips, compliant hips stiffening back (Alg. 1)."""
+        legs = [leg for leg in robot.LEGS if support in ("double", leg)]
+        torque = self.hip.trunk_torque(t)
+        q = np.asarray(state.q)
+        devs = np.array([q[LEG_SLICE[leg].start + HIP_PITCH] - q_des[LEG_SLICE[leg].start + HIP_PITCH] for leg in legs])
+        k_hip = self.hip.stiffness(t, devs)
+        if k_hip is None:
+            return
+        progress = (k_hip - self.hip.kp_min) / (self.hip.kp_max - self.hip.kp_min)
+        for leg in legs:
+            s0 = LEG_SLICE[leg].start
+            for j, axis in ((HIP_ROLL, 0), (HIP_PITCH, 1)):
+                tau_ff[s0 + j] -= torque[axis] / len(legs)
+                kp[s0 + j] = min(kp[s0 + j], k_hip)
+                if self._hip_capture is not None:  # target: the angle at the push, back to the gait's
+                    q_des[s0 + j] += (1.0 - progress) * (self._hip_capture[s0 + j] - q_des[s0 + j])
+
+    def _capture_step(self, t: float, state: RobotState, xi_err: np.ndarray) -> None:
+        """Move the next footstep by the capture-point error (grown to touch-down) and re-plan.
+
+        The step lands where the plan had it plus ``xi_err exp(omega T)``: the capture point then
+        sits where the gait expects it relative to the new foot, so walking carries on from there.
+        """
+        i = self._phase_index
+        ph = self.plan.phases[i]
+        if ph.kind == "single":
+            swing = other(ph.stance)
+            duration = min(max(ph.t1 - t, MIN_RECOVERY_SWING_S), MAX_RECOVERY_SWING_S)
+            hor, height = swing_profile((t - ph.t0) / ph.duration)
+            start_xy = ph.swing_from + (ph.swing_to - ph.swing_from) * hor
+            lift = RECOVERY_SWING_HEIGHT_M if ph.recovery else self.gait.swing_height
+            z0 = (1.0 - hor) * ph.swing_z0 + lift * height
+            nominal = ph.swing_to
+        else:
+            nxt = next((p for p in self.plan.phases[i:] if p.kind == "single"), None)
+            if nxt is None:  # standing at the end: step with the leg on the push's side
+                swing = "left" if xi_err[1] > 0 else "right"
+                side = 1.0 if swing == "left" else -1.0
+                nominal = self.feet[other(swing)][:2] + np.array([0.0, side * self.gait.step_width])
+            else:
+                swing, nominal = other(nxt.stance), nxt.swing_to
+            duration, start_xy, z0 = MAX_RECOVERY_SWING_S, self.feet[swing][:2].copy(), 0.0
+        stance = other(swing)
+        stance_xy = self.feet[stance][:2].copy()
+        target = capture_step_target(nominal + xi_err * math.exp(self.omega * duration), stance_xy, swing)
+        phases = self.plan.phases[:i]
+        phases.append(
+            Phase("single", t, t + duration, stance_xy.copy(), stance_xy.copy(), stance=stance,
+                  swing_from=start_xy.copy(), swing_to=target.copy(), recovery=True, swing_z0=float(z0))
+        )
+        t_end = t + duration
+        phases.append(Phase("double", t_end, t_end + RECOVERY_DS_S, stance_xy.copy(), target.copy()))
+        feet = {stance: stance_xy.copy(), swing: target.copy()}
+        left_after = max(0, self.steps_planned - self.steps_completed - 1)
+        if self.opt.pause_after_step > 0.0:
+            append_pause_and_walk(phases, self.gait, self.speed, t_end + RECOVERY_DS_S, feet, left_after,
+                                  self.opt.pause_after_step)
+        else:
+            append_steps(phases, self.gait, self.speed, t_end + RECOVERY_DS_S, feet, stance, left_after)
+        self.plan = FootstepPlan(phases)
+        self._phase_index = i
+        self._rebuild_reference()
+        self._resync(state)
+        self._soft_ankle_until = t_end
+        self.recovery_steps += 1
+        self.hip.active = False
+        self._set_strategy("step", t)
 
 
 def quat_to_mat(quat) -> np.ndarray:
@@ -321,6 +491,12 @@ def trunk_roll_pitch(quat) -> tuple[float, float]:
 
 def other_leg(leg: str) -> str:
     return "right" if leg == "left" else "left"
+
+
+def horizontal_accel(quat, specific_force) -> np.ndarray:
+    """Horizontal acceleration (world) from the pelvis accelerometer's specific force."""
+    f = quat_to_mat(quat) @ np.asarray(specific_force)
+    return f[:2]
 
 
 __all__ = ["FootstepPlan", "InitialPose", "Phase", "WalkingController", "WalkingOptions"]

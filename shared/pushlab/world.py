@@ -75,6 +75,7 @@ class ZmpMeasurement:
     margin: float | None  # distance of the ZMP inside the soles' polygon (negative outside)
     safe_margin: float | None  # distance inside the safe polygon
     capture_point: list[float]
+    cp_margin: float | None  # distance of the capture point inside the soles' polygon (negative outside)
     com: list[float]
     contact: list[bool]
 
@@ -354,6 +355,7 @@ class World:
         omega = math.sqrt(GRAVITY / max(float(com[2]), 1e-3))
         has = zmp is not None and poly is not None
         safe_margin = signed_distance(safe, zmp) if has else None
+        cp = (float(com[0] + vel[0] / omega), float(com[1] + vel[1] / omega))
         return ZmpMeasurement(
             zmp=None if zmp is None else list(zmp),
             zmp_ref=list(self._zmp_ref),
@@ -362,7 +364,8 @@ class World:
             region=classify_region(zmp, soles, safe) if has and safe_margin >= 0.0 else "outside",
             margin=signed_distance(poly, zmp) if has else None,
             safe_margin=safe_margin,
-            capture_point=[float(com[0] + vel[0] / omega), float(com[1] + vel[1] / omega)],
+            capture_point=list(cp),
+            cp_margin=signed_distance(poly, cp) if poly is not None else None,
             com=com.tolist(),
             contact=[bool(self._last_force[leg] > CONTACT_FRACTION * self.weight) for leg in robot.LEGS],
         )
