@@ -190,6 +190,7 @@ def train(
             "kmeans_all_features": _reference_kmeans(Xtr, ytr, Xte, yte, labels, seed, scaled=True),
             "kmeans_joint_features": _joint_only(Xtr, ytr, Xte, yte, labels, names, ranking, seed),
             "logistic_regression": _reference_logreg(Xtr, ytr, Xte, yte, labels),
+            "logistic_regression_selected": _reference_logreg(Xtr[:, idx], ytr, Xte[:, idx], yte, labels),
             "paper_kmeans": 0.60275,
             "semwal_2017_deep": 0.8928,
         },
