@@ -86,8 +86,11 @@ class HipStrategy:
 
     def start(self, t: float, direction: np.ndarray, torque: float, t1: float) -> None:
         self.t_start, self.t1, self.active = t, t1, True
-        # lean the trunk toward the push: about +y for a forward push, about -x for a leftward one
-        self.torque = torque * np.array([-direction[1], direction[0]])
+        # Throw the trunk back against the push (about -y for a forward push, +x for a leftward
+        # one): with stiff ankles the hip torque reaches the floor through the stance sole, and the
+        # trunk's mass moves back over the feet. Measured on this robot: the opposite sign (leaning
+        # into the push) lets the capture point run further.
+        self.torque = -torque * np.array([-direction[1], direction[0]])
         self.kp = self.kp_min
         self.target_offset = np.zeros(2)
 
