@@ -5,6 +5,9 @@
   rounds in one run: wall time per simulated second and the ratio (aim <= 1.15);
 - the recorder's CPU while it records (cores, from /proc), and whether it dropped anything
   (every tick's row is in its file);
+- the sim's own split of a tick (``tick_us`` of its summaries) with and without: ``telemetry``
+  grows by the joints / bodies encoding that only happens for a subscriber, ``await_command``
+  by the CPU the recorder takes from the sim and the controller on a shared machine;
 - ``.rrd`` megabytes per simulated minute;
 - the recorder core alone fed an in-process episode: microseconds per tick, ticks/s on one core.
 
@@ -33,7 +36,9 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def _round(session, inbox, stack, episodes) -> tuple[float, float, list]:
+def _round(session, inbox, stack, episodes, phases: dict | None = None) -> tuple[float, float, list]:
+    """Run the episodes; wall and sim seconds, (episode id, sim time) each; the sim's per-tick
+    phase times (``tick_us``, weighted by ticks) are summed into ``phases``."""
     from pushlab.demo.run import _episode
 
     wall = sim = 0.0
@@ -43,7 +48,17 @@ def _round(session, inbox, stack, episodes) -> tuple[float, float, list]:
         wall += w
         sim += float(summary["sim_time_s"])
         done.append((summary["episode_id"], summary["sim_time_s"]))
+        if phases is not None:
+            n = len(col.ticks())
+            phases["ticks"] = phases.get("ticks", 0) + n
+            for k, v in (summary.get("tick_us") or {}).items():
+                phases[k] = phases.get(k, 0.0) + v * n
     return wall, sim, done
+
+
+def _per_tick(phases: dict) -> dict:
+    n = max(phases.pop("ticks", 1), 1)
+    return {k: round(v / n, 1) for k, v in phases.items()}
 
 
 def over_zenoh(tmp: Path) -> dict:
@@ -62,6 +77,8 @@ def over_zenoh(tmp: Path) -> dict:
     out = tmp / "recordings"
     res: dict = {"without": [], "with": [], "recorder_cpu_cores": [], "episodes_per_round": len(episodes)}
     recorded: list = []
+    phases_without: dict = {}
+    phases_with: dict = {}
     with DemoStack(ROBOT, tmp / "logs", None, None, lambda m: None) as stack:
         zopts = ZenohOptions(mode="peer", listen=[loopback_endpoint(free_port())], connect=[stack.endpoint])
         with zenoh.open(build_config(zopts)) as session:
@@ -71,12 +88,12 @@ def over_zenoh(tmp: Path) -> dict:
             wait_for_tokens(session, [keys.sim_live_key(ROBOT)], [keys.controller_live_selector()])
             _round(session, inbox, stack, episodes[:1])  # warm-up
             for _ in range(ROUNDS):
-                wall, sim, _ = _round(session, inbox, stack, episodes)
+                wall, sim, _ = _round(session, inbox, stack, episodes, phases_without)
                 res["without"].append(wall / sim)
                 rec = stack.start_recorder(out)
                 time.sleep(0.5)
                 c0, t0 = _cpu_s(rec.proc.pid), time.perf_counter()
-                wall, sim, done = _round(session, inbox, stack, episodes)
+                wall, sim, done = _round(session, inbox, stack, episodes, phases_with)
                 res["recorder_cpu_cores"].append((_cpu_s(rec.proc.pid) - c0) / (time.perf_counter() - t0))
                 res["with"].append(wall / sim)
                 recorded += done
@@ -97,6 +114,9 @@ def over_zenoh(tmp: Path) -> dict:
         "ratio_best": round(r / w, 3),
         "ratio_mean": round(sum(res["with"]) / sum(res["without"]), 3),
         "ticks_per_wall_s_without": round(CONTROL_HZ / w),
+        "ticks_per_wall_s_with": round(CONTROL_HZ / r),
+        "sim_tick_us_without": _per_tick(phases_without),
+        "sim_tick_us_with": _per_tick(phases_with),
         "recorder_cpu_cores": [round(x, 3) for x in res["recorder_cpu_cores"]],
         "recorded_episodes": len(recorded),
         "missing_ticks": missing,

@@ -163,3 +163,18 @@ def test_unfinished_episode_is_kept_on_close(tmp_path, events):
     [c] = core.closed
     assert not c.complete and "-unfinished-" in c.path.name
     assert entity_rows(c.path)[L.joint("right_knee")] == _count(half, keys.JOINTS)
+
+
+def test_serve_grpc_streams_too_and_closes_promptly(tmp_path, events):
+    import time
+
+    from pushlab.recorder.service import grpc_hub
+    from pushlab.zenoh_config import free_port
+
+    hub, url = grpc_hub(free_port())
+    assert url.startswith("rerun+http://127.0.0.1:")
+    t0 = time.perf_counter()
+    core = _record(tmp_path, events, grpc_url=url)
+    assert time.perf_counter() - t0 < 10.0
+    assert entity_rows(core.closed[0].path)[L.joint("left_knee")] == _count(events, keys.JOINTS)
+    del hub
