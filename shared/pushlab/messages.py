@@ -207,7 +207,7 @@ class StateMsg:
     ``episode`` names the episode, ``segment`` the part of it one controller core drives (0, then
     +1 each time control is handed back after a lost controller); ``config`` is the
     ``EpisodeConfig.to_dict()`` for that segment (its ``steps`` are the steps still to walk) and
-    ``origin`` the world (x, y) where that segment's plan starts.
+    ``origin`` the world pose ``[x, y, yaw]`` where that segment's plan starts.
     """
 
     robot: str
@@ -240,7 +240,7 @@ def encode_state(
     robot: str, episode: str, config: dict, state: RobotState, segment: int = 0,
     origin: list[float] | None = None,
 ) -> bytes:
-    body = {"episode": episode, "segment": segment, "origin": origin or [0.0, 0.0], "config": config}
+    body = {"episode": episode, "segment": segment, "origin": origin or [0.0, 0.0, 0.0], "config": config}
     return encode("state", {**body, **_shallow(state, _STATE_NAMES)}, robot)
 
 
@@ -249,8 +249,8 @@ def decode_state(payload: Any) -> StateMsg:
     _check_envelope(obj, "state")
     if not isinstance(obj["config"], dict):
         raise DecodeError("bad_field", "state.config must be an object")
-    if not _nums(obj["origin"], 2):
-        raise DecodeError("bad_field", "state.origin must be [x, y]")
+    if not _nums(obj["origin"], 3):
+        raise DecodeError("bad_field", "state.origin must be [x, y, yaw]")
     _check_fields(obj, _STATE_FIELDS, "state")
     state = RobotState(**{k: obj[k] for k in _STATE_NAMES})
     return StateMsg(obj["robot"], obj["episode"], obj["segment"], obj["origin"], obj["config"], state)

@@ -1,27 +1,52 @@
 """The event inbox of a service loop, and clean stop on SIGTERM / SIGINT.
 
-Zenoh callbacks only append to a ``queue.SimpleQueue`` (non-blocking, no zenoh call, safe from
-any thread and from signal handlers); the service's one thread takes events with a timeout,
-which a ``FifoChannel.recv()`` cannot do, so deadlines, resends and signals are all handled in
-one plain loop.
+Two kinds of sources feed one loop thread:
+
+- callbacks (queries, liveliness, signals) only append to a ``queue.SimpleQueue``: non-blocking,
+  no zenoh call, safe from any thread and from signal handlers;
+- the hot streams (``state`` for the controller, ``command`` for the sim) arrive in
+  ``zenoh.handlers.FifoChannel``s, which zenoh fills without Python's GIL; the loop polls them
+  with ``try_recv()``.
+
+``get(timeout)`` polls both. Where an event is due soon it spins (``sched_yield`` between polls)
+for up to ``SPIN_S``, so it is taken at once instead of after a sleeping thread's wake-up (on
+these 2-vCPU machines that halves the lockstep round trip): ``spin=True`` when the caller knows
+(the sim has just sent a state), or by rhythm: when events come at a steady rate (the mean gap
+under ``RHYTHM_S``, e.g. a realtime controller at 200 Hz) it naps until ``SPIN_LEAD_S`` before
+the next is due and spins from there. Otherwise it naps, at most ``NAP_MAX_S`` while traffic is
+recent and ``NAP_IDLE_S`` when idle. (A ``FifoChannel.recv()`` would block with no timeout: no
+deadlines, no signals.)
 """
 
 from __future__ import annotations
 
+import os
 import queue
 import signal
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
 STOP = "stop"
+SPIN_S = float(os.environ.get("PUSHLAB_SPIN_S", "0.003"))  # 0 disables spinning
+RHYTHM_S = 0.025  # events this close (on average) are expected: spin shortly before the next
+SPIN_LEAD_S = 1e-3
+NAP_MIN_S = 50e-6
+NAP_MAX_S = 0.5e-3
+NAP_IDLE_S = 5e-3  # after IDLE_S without events
+IDLE_S = 1.0
 
 
 class Inbox:
-    """Events ``(kind, item)`` from zenoh callbacks, consumed by one service loop."""
+    """Events ``(kind, item)`` from zenoh callbacks and polled channels, for one service loop."""
 
-    def __init__(self) -> None:
+    def __init__(self, spin_s: float = SPIN_S) -> None:
         self._q: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
+        self._polled: list[tuple[str, Any]] = []
+        self.spin_s = spin_s
+        self._last_event = 0.0
+        self._gap = 1.0  # moving average of the time between events, s
 
     def handler(self, kind: str) -> Callable[[Any], None]:
         """A zenoh callback that files each sample / query under ``kind``."""
@@ -32,17 +57,67 @@ class Inbox:
 
         return on_event
 
+    def poll(self, kind: str, source: Any) -> None:
+        """Also take events from ``source.try_recv()`` (a subscriber declared with a FifoChannel)."""
+        self._polled.append((kind, source))
+
     def put(self, kind: str, item: Any = None) -> None:
         self._q.put((kind, item))
 
-    def get(self, timeout: float) -> tuple[str, Any] | None:
-        """The next event, or ``None`` after ``timeout`` seconds (``<= 0``: do not wait)."""
+    def _take(self) -> tuple[str, Any] | None:
+        for kind, src in self._polled:
+            item = src.try_recv()
+            if item is not None:
+                return kind, item
         try:
-            if timeout <= 0:
-                return self._q.get_nowait()
-            return self._q.get(timeout=timeout)
+            return self._q.get_nowait()
         except queue.Empty:
             return None
+
+    def get(self, timeout: float, spin: bool | None = None) -> tuple[str, Any] | None:
+        """The next event, or ``None`` after ``timeout`` seconds (``<= 0``: do not wait).
+
+        ``spin``: True to spin at once (a reply is due), False never, None by rhythm.
+        """
+        ev = self._take()
+        if ev is not None or timeout <= 0:
+            return self._seen(ev)
+        if not self._polled:
+            try:
+                return self._seen(self._q.get(timeout=timeout))
+            except queue.Empty:
+                return None
+        now = time.perf_counter()
+        deadline = now + timeout
+        recent = now - self._last_event < IDLE_S
+        if spin is None:
+            spin = recent and self._gap < RHYTHM_S
+            spin_from = max(now, self._last_event + self._gap - SPIN_LEAD_S)
+        else:
+            spin_from = now
+        spin_until = min(deadline, spin_from + self.spin_s) if spin and self.spin_s > 0 else now
+        nap_max = NAP_MAX_S if recent else NAP_IDLE_S
+        nap = NAP_MIN_S
+        while True:
+            ev = self._take()
+            if ev is not None:
+                return self._seen(ev)
+            now = time.perf_counter()
+            if now >= deadline:
+                return None
+            if spin_from <= now < spin_until:
+                os.sched_yield()
+                continue
+            wake = deadline if now >= spin_until else spin_from
+            time.sleep(max(0.0, min(nap, wake - now)))
+            nap = min(2 * nap, nap_max)
+
+    def _seen(self, ev: tuple[str, Any] | None) -> tuple[str, Any] | None:
+        if ev is not None:
+            now = time.perf_counter()
+            self._gap = 0.8 * self._gap + 0.2 * min(now - self._last_event, 1.0)
+            self._last_event = now
+        return ev
 
     def qsize(self) -> int:
         return self._q.qsize()

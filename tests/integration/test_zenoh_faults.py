@@ -74,7 +74,7 @@ def test_controller_killed_mid_walk_degrades_then_resumes_and_finishes(one_robot
     assert summary["degraded_s"] > 0.9
     # the resumed segment's states carry the new segment, its origin and the steps still to walk
     resumed = [m.obj for m in col.on("state") if m.obj and m.obj.get("episode") == ep and m.obj["segment"] == 1]
-    assert resumed and resumed[0]["config"]["steps"] < 6 and resumed[0]["origin"] != [0.0, 0.0]
+    assert resumed and resumed[0]["config"]["steps"] < 6 and resumed[0]["origin"] != [0.0, 0.0, 0.0]
     assert all(p.alive() for n, p in st.procs.items() if n != "ctl-a")
 
 

@@ -2,6 +2,7 @@
 frame shift for resumed segments, drops counted by reason."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -90,7 +91,7 @@ def test_an_older_segment_is_stale_and_stray_episodes_do_not_evict_the_live_one(
 
 def test_resumed_segment_sees_its_own_frame():
     d = Dispatcher(None, FakeCore)
-    _, raw = _send(d, segment=1, origin=[1.5, -0.25], x=1.5, seq=7)
+    _, raw = _send(d, segment=1, origin=[1.5, -0.25, 0.0], x=1.5, seq=7)
     cmd = m.decode_command(raw).command
     core = next(iter(d.cores["r1"].values())).core
     assert core.steps == 1
@@ -98,14 +99,31 @@ def test_resumed_segment_sees_its_own_frame():
     assert cmd.com_ref[0] == 1.5 and cmd.zmp_ref == pytest.approx([1.5, 0.01])
 
 
+def test_frames_rotate_a_turned_robot_back_to_heading_x():
+    yaw = 0.8
+    s = _state(x=1.0)
+    c, sn = math.cos(yaw), math.sin(yaw)
+    s.base_quat = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+    s.foot_yaw = [yaw, yaw]
+    s.foot_pos = [[1.0 - 0.09 * sn, 0.09 * c, 0.0], [1.0 + 0.09 * sn, -0.09 * c, 0.0]]
+    s.com_vel = [0.3 * c, 0.3 * sn, 0.0]
+    sh = shift_state(s, [1.0, 0.0, yaw])
+    assert sh.base_quat == pytest.approx([1.0, 0.0, 0.0, 0.0], abs=1e-12)
+    assert sh.foot_yaw == pytest.approx([0.0, 0.0])
+    assert sh.foot_pos[0] == pytest.approx([0.0, 0.09, 0.0], abs=1e-12)
+    assert sh.com_vel == pytest.approx([0.3, 0.0, 0.0], abs=1e-12)
+    cmd = FakeCore({}).step(sh)
+    assert unshift_command(cmd, [1.0, 0.0, yaw]).com_ref == pytest.approx(s.com)
+
+
 def test_frames_round_trip():
     s = _state(x=2.0)
-    sh = shift_state(s, [2.0, 0.5])
+    sh = shift_state(s, [2.0, 0.5, 0.0])
     assert sh.base_pos[:2] == [0.0, -0.5] and sh.foot_pos[1][:2] == [0.0, -0.59]
     assert sh.zmp == [0.0, -0.5] and sh.foot_cop[0] == [0.0, 0.09 - 0.5] and sh.foot_cop[1] is None
     assert sh.q == s.q and sh.com[2] == s.com[2]
     c = FakeCore({}).step(sh)
-    back = unshift_command(c, [2.0, 0.5])
+    back = unshift_command(c, [2.0, 0.5, 0.0])
     assert np.allclose(back.com_ref, s.com) and back.q_des == c.q_des
 
 

@@ -48,9 +48,9 @@ def test_state_without_contact_has_null_zmp():
     s = _state(np.random.default_rng(1))
     s.zmp = None
     s.foot_cop = [None, None]
-    msg = m.decode_state(m.encode_state("r", "e", {}, s, segment=2, origin=[0.5, -0.25]))
+    msg = m.decode_state(m.encode_state("r", "e", {}, s, segment=2, origin=[0.5, -0.25, 0.1]))
     assert msg.state.zmp is None and msg.state.foot_cop == [None, None]
-    assert (msg.segment, msg.origin) == (2, [0.5, -0.25])
+    assert (msg.segment, msg.origin) == (2, [0.5, -0.25, 0.1])
 
 
 def test_command_round_trip_is_bit_exact():
@@ -86,7 +86,7 @@ def test_decode_errors_have_reasons(payload, reason):
     "field, value",
     [("q", [0.0] * 11), ("q", ["a"] * 12), ("seq", -1), ("seq", 1.5), ("t", "now"),
      ("foot_pos", [["x", 0, 0]]), ("zmp", "here"), ("foot_cop", [None, ["a"]]), ("robot", 5),
-     ("episode", None), ("config", []), ("segment", -2), ("origin", [0.0]), ("q", [float("nan")] * 12),
+     ("episode", None), ("config", []), ("segment", -2), ("origin", [0.0, 0.0]), ("q", [float("nan")] * 12),
      ("qd", [1e308] * 12), ("com", [0.0, True, None])],
 )
 def test_state_with_bad_fields_is_rejected(field, value):

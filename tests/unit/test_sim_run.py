@@ -68,10 +68,30 @@ def test_resume_starts_a_segment_where_the_robot_stands():
     r.plant.state = _state(t=3.0, x=1.2)
     r.resume(now=7.5)
     assert r.mode == "running" and r.segment == 1 and r.handovers == 1
-    assert r.origin == pytest.approx([1.2, 0.0])
+    assert r.origin == pytest.approx([1.2, 0.0, 0.0])
     assert r.segment_config["steps"] == 2 and r.config["steps"] == 6
     assert r.degraded_s == pytest.approx(2.5)
     # the new controller counts from 0; the episode counts on
     assert r.adopt(_cmd(steps=1)).steps_completed == 5
     s = r.transport_summary()
     assert s["handovers"] == 1 and s["segments"] == 2 and s["degraded_events"] == 1
+
+
+def test_control_is_handed_back_only_once_the_robot_stands_still():
+    r = _run()
+    r.adopt(_cmd(steps=3))
+    r.degrade("controller lost", now=0.0)
+    r.plant.state = _state(t=0.1)
+    assert not r.settled()  # still ramping to the stand posture
+    moving = _state(t=1.0)
+    moving.com_vel = [0.3, 0.0, 0.0]
+    r.plant.state = moving
+    assert not r.settled()
+    r.plant.state = _state(t=1.0)
+    assert r.settled()
+    one_foot = _state(t=1.0)
+    one_foot.foot_force = [100.0, 1.0]
+    r.plant.state = one_foot
+    assert not r.settled()
+    one_foot.t = 10.0
+    assert r.settled()  # held long enough: hand back whatever the state

@@ -17,6 +17,7 @@ from pushlab.zenoh_loop import STOP, Inbox, stop_on_signals
 
 log = logging.getLogger("pushlab.controller")
 JSON = zenoh.Encoding(ENCODING)
+STATE_QUEUE = 4096
 ACTIVE_S = 5.0  # a robot counts as served while its states arrived this recently
 
 
@@ -45,9 +46,10 @@ class ControllerService:
         return pub
 
     def declare(self) -> None:
-        handler = self.inbox.handler("state")
         selectors = [keys.state_key("*")] if self.robots is None else [keys.state_key(r) for r in self.robots]
-        self._subs = [self.session.declare_subscriber(k, handler) for k in selectors]
+        self._subs = [self.session.declare_subscriber(k, zenoh.handlers.FifoChannel(STATE_QUEUE)) for k in selectors]
+        for sub in self._subs:
+            self.inbox.poll("state", sub)
         for robot in sorted(self.robots) if self.robots else []:
             self._pub(robot, keys.COMMAND)
         live = self.session.liveliness()

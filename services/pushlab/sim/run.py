@@ -8,12 +8,15 @@ the plant does with them. The safe posture while no controller answers:
     command's stiffness and damping (``HOLD_KP`` / ``HOLD_KD`` if there was none), zero velocity
     and feed-forward, strategy ``"hold"``.
 
-When a controller returns, a new *segment* starts: its plan begins at the midpoint of the feet
-(``origin``) and walks the steps still to do.
+When a controller returns and the robot has settled in that posture (both feet loaded, COM
+slower than ``SETTLED_SPEED``, or after ``SETTLE_MAX_S`` whatever its state), a new *segment*
+starts: its plan begins at the midpoint of the feet, along their mean heading (``origin`` =
+``[x, y, yaw]``), and walks the steps still to do.
 """
 
 from __future__ import annotations
 
+import math
 import time
 import uuid
 from dataclasses import dataclass, field, replace
@@ -26,6 +29,9 @@ from pushlab.state import JointCommand, RobotState
 HOLD_RAMP_S = 0.3
 HOLD_KP = 3000.0
 HOLD_KD = 30.0
+SETTLED_SPEED = 0.05  # m/s of the COM (horizontal)
+SETTLED_LOAD = 0.15  # each foot carries at least this fraction of the weight
+SETTLE_MAX_S = 3.0  # sim time in the hold after which control is handed back anyway
 
 
 @dataclass
@@ -51,7 +57,7 @@ class Run:
     id: str = field(default_factory=lambda: uuid.uuid4().hex[:12])
     mode: str = "waiting"  # waiting | running | degraded
     segment: int = 0
-    origin: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    origin: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # segment frame: x, y, yaw
     segment_config: dict = field(default_factory=dict)
     steps_offset: int = 0  # steps (and recovery steps) done before this segment
     recovery_offset: int = 0
@@ -143,12 +149,26 @@ class Run:
         (lx, ly, _), (rx, ry, _) = self.state.foot_pos
         return [0.5 * (lx + rx), 0.5 * (ly + ry)]
 
+    def settled(self) -> bool:
+        """Standing still in the safe posture (so a fresh plan can start from here)."""
+        held = self.state.t - self.hold_t0
+        if held < HOLD_RAMP_S:
+            return False
+        if held >= SETTLE_MAX_S:
+            return True
+        f = self.state.foot_force
+        v = self.state.com_vel
+        loaded = min(f) >= SETTLED_LOAD * max(sum(f), 1e-9)
+        return loaded and (v[0] * v[0] + v[1] * v[1]) ** 0.5 < SETTLED_SPEED
+
     def resume(self, now: float) -> None:
         """Hand control to a controller again: a new segment from where the robot stands."""
         done = self.steps_completed()
         self.recovery_offset = 0 if self.last_cmd is None else self.last_cmd.recovery_steps
         self.segment += 1
-        self.origin = self.feet_midpoint()
+        yaw = self.state.foot_yaw
+        heading = math.atan2(sum(math.sin(a) for a in yaw), sum(math.cos(a) for a in yaw))
+        self.origin = [*self.feet_midpoint(), heading]
         self.steps_offset = done
         self.segment_config = {**self.config, "steps": max(int(self.config["steps"]) - done, 0)}
         if self.degraded_since is not None:

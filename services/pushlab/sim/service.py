@@ -43,6 +43,7 @@ from pushlab.zenoh_loop import STOP, Inbox, stop_on_signals
 log = logging.getLogger("pushlab.sim")
 JSON = zenoh.Encoding(ENCODING)
 BLOCK = zenoh.CongestionControl.BLOCK
+COMMAND_QUEUE = 4096
 DROP = zenoh.CongestionControl.DROP
 
 
@@ -88,8 +89,10 @@ class SimService:
         self.p_episode = pub(keys.EPISODE)
         self.p_status = pub(keys.STATUS)
         ib = self.inbox
+        commands = s.declare_subscriber(keys.command_key(r), zenoh.handlers.FifoChannel(COMMAND_QUEUE))
+        ib.poll("cmd", commands)
         self._decl += [
-            s.declare_subscriber(keys.command_key(r), ib.handler("cmd")),
+            commands,
             s.declare_queryable(keys.control_key(r, "*"), ib.handler("query")),
             s.declare_queryable(keys.model_key(r), ib.handler("query")),
             s.liveliness().declare_subscriber(keys.controller_live_selector(), ib.handler("live"),
@@ -119,11 +122,13 @@ class SimService:
         self._publish_status(state="stopped")
 
     def _pump(self, timeout: float, want: Run | None = None) -> JointCommand | None:
-        """Handle events for up to ``timeout`` s; return a command answering ``want``'s seq."""
+        """Handle events for up to ``timeout`` s; return a command answering ``want``'s seq
+        (spinning for it: it is due within a round trip)."""
         deadline = time.perf_counter() + timeout
         run = self.run_
+        spin = want is not None
         while True:
-            ev = self.inbox.get(deadline - time.perf_counter())
+            ev = self.inbox.get(deadline - time.perf_counter(), spin=spin)
             if ev is None:
                 return None
             cmd = self._handle(ev, want)
@@ -279,7 +284,7 @@ class SimService:
 
     def _maybe_resume(self, r: Run) -> None:
         now = time.perf_counter()
-        if not self.controllers:
+        if not self.controllers or not r.settled():
             return
         if self.new_controller or now - r.last_attempt >= self.timing.retry_s:
             self.new_controller = False
