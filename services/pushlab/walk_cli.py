@@ -42,6 +42,13 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p.add_argument("--via-zenoh", action="store_true", help="run it through local sim + controller services")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_walk)
+    b = sub.add_parser("boundary", help="largest recoverable push per strategy set, next to the analytic bounds")
+    b.add_argument("--gait", choices=GAIT_NAMES, default="normal")
+    b.add_argument("--direction", type=float, default=0.0, metavar="ANGLE_DEG", help="0 = from behind")
+    b.add_argument("--phases", type=int, default=8)
+    b.add_argument("--workers", type=int, default=2)
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=_boundary)
 
 
 def config_from_args(args: argparse.Namespace):
@@ -98,3 +105,19 @@ def format_summary(s: dict) -> str:
         )
     lines.append(f"trajectory sha256 {s['trajectory_sha256']}")
     return "\n".join(lines)
+
+
+def _boundary(args: argparse.Namespace) -> int:
+    from pushlab.boundary import boundary
+
+    if args.phases < 1:
+        print("pushlab boundary: --phases must be >= 1", file=sys.stderr)
+        return 2
+    result = boundary(args.gait, args.direction, args.phases, args.workers)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"gait {result['gait']}, push at {result['direction_deg']:.0f} deg, {result['phases']} phases (COM dv, m/s)")
+    print("analytic (walking, min over phases): " + ", ".join(f"{k} {v:.3f}" for k, v in result["analytic"].items()))
+    print("measured (min over phases):          " + ", ".join(f"{k} {v:.3f}" for k, v in result["measured"].items()))
+    return 0

@@ -14,8 +14,8 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 from pushlab.config import CONTROL_HZ, GAITS, PHYSICS_HZ, PUSH_LEVELS
-from pushlab.state import JointCommand, RobotState
 from pushlab.recovery import STRATEGY_RANK
+from pushlab.state import JointCommand, RobotState
 from pushlab.walking import WalkingController, WalkingOptions
 from pushlab.world import PushSpec, World, ZmpMeasurement
 

@@ -18,7 +18,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from pushlab.capturability import (
     MAX_STEP_LATERAL_M,
     MAX_STEP_LENGTH_M,
@@ -31,6 +30,7 @@ STRATEGY_RANK = {"walk": 0, "ankle": 1, "hip": 2, "step": 3}
 #: Detection thresholds (documented in the README; false detections are tested over 60 s walks).
 ACCEL_THRESHOLD = 6.0  # m/s^2 of horizontal pelvis acceleration beyond the pattern's
 CP_THRESHOLD_M = 0.04  # capture-point error against the pattern
+CP_GROWTH_MPS = 0.15  # ... and growing at least this fast
 DETECT_REFRACTORY_S = 0.6
 MIN_LATERAL_GAP_M = 0.13  # the swing sole centre stays this far to its own side of the stance sole
 
@@ -47,17 +47,22 @@ class PushDetector:
     accel_threshold: float = ACCEL_THRESHOLD
     cp_threshold: float = CP_THRESHOLD_M
     last_detection_t: float = -math.inf
+    _last_err: float = 0.0
     detections: list[float] = field(default_factory=list)
 
     def update(
         self, t: float, accel_h: np.ndarray, accel_ref_h: np.ndarray, cp_err: np.ndarray, recovering: bool = False
     ) -> bool:
         """True on the tick a push is detected (while recovering, only a new acceleration jump counts)."""
+        err = float(np.hypot(*cp_err))
+        growth = (err - self._last_err) / self.dt
+        self._last_err = err
         if t - self.last_detection_t < DETECT_REFRACTORY_S:
             return False
         jump = float(np.hypot(*(accel_h - accel_ref_h)))
-        runaway = 0.0 if recovering else float(np.hypot(*cp_err))
-        if jump > self.accel_threshold or runaway > self.cp_threshold:
+        # the capture point running away: far from the pattern's and moving further
+        runaway = not recovering and err > self.cp_threshold and growth > CP_GROWTH_MPS
+        if jump > self.accel_threshold or runaway:
             self.last_detection_t = t
             self.detections.append(t)
             return True

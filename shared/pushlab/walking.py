@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-
 from pushlab import robot
 from pushlab.capturability import hip_capacity
 from pushlab.config import CONTACT_FRACTION, CONTROL_HZ, GAITS, GRAVITY, SAFE_MARGIN_M, Gait
@@ -36,8 +35,8 @@ from pushlab.recovery import (
     strategies_allowed,
 )
 from pushlab.stabilizer import Stabilizer, StabilizerGains
-from pushlab.support import ray_exit_distance, signed_distance, support_polygon
 from pushlab.state import JointCommand, RobotState
+from pushlab.support import ray_exit_distance, signed_distance, support_polygon
 
 LEG_SLICE = {"left": slice(0, 6), "right": slice(6, 12)}
 HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 1, 2, 4, 5  # offsets inside a leg's slice

@@ -7,7 +7,6 @@ import sys
 import mujoco
 import numpy as np
 import pytest
-
 from pushlab.config import BALL_MASS_KG, GAIT_NAMES
 from pushlab.episode import Episode, EpisodeConfig, run_episode
 from pushlab.world import PushSpec
@@ -115,5 +114,6 @@ def test_walk_cli_prints_one_json_object():
     ):
         assert key in s
     assert s["pushes"][0]["level"] == "low" and s["pushes"][0]["angle_deg"] == 90.0
-    bad = subprocess.run([sys.executable, "-m", "pushlab.cli", "walk", "--push", "huge@1"], capture_output=True, text=True)
+    cmd = [sys.executable, "-m", "pushlab.cli", "walk", "--push", "huge@1"]
+    bad = subprocess.run(cmd, capture_output=True, text=True)
     assert bad.returncode == 2 and "LEVEL@T_SECONDS" in bad.stderr

@@ -3,7 +3,6 @@
 import mujoco
 import numpy as np
 import pytest
-
 from pushlab import robot
 from pushlab.kinematics import UnreachableError, leg_fk, leg_ik, rot_x, rot_y, rot_z
 

@@ -1,0 +1,115 @@
+"""Stability boundaries: the largest recoverable push, measured by bisection and predicted by the LIPM.
+
+For each strategy set and each of K gait phases, the exact-impulse push mode is bisected for the
+largest impulse after which the robot neither falls nor stops walking; the result is reported as
+a COM velocity change (impulse / mass). Next to it stand the analytic bounds of
+``pushlab.capturability`` at the same phases (the capture point's nominal offset from the stance
+sole taken from an unpushed run).
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from pushlab import robot
+from pushlab.capturability import bounds
+from pushlab.config import GAITS
+from pushlab.episode import STRATEGY_SETS, EpisodeConfig, run_episode
+from pushlab.world import PushSpec
+
+FIRST_PUSH_S = 2.0  # the walk is established by then
+STEPS = 12
+MAX_IMPULSE_NS = 30.0
+BISECTION_ITERATIONS = 6
+
+
+@dataclass(frozen=True)
+class Probe:
+    gait: str
+    strategies: str
+    time_s: float
+    angle_deg: float
+
+
+def push_times(gait: str, phases: int) -> list[float]:
+    """K push instants spread over one gait cycle (two steps)."""
+    cycle = 2.0 * GAITS[gait].step_period
+    return [round(FIRST_PUSH_S + i * cycle / phases, 3) for i in range(phases)]
+
+
+def recovers(probe: Probe, impulse: float) -> bool:
+    cfg = EpisodeConfig(
+        gait=probe.gait,
+        steps=STEPS,
+        strategies=probe.strategies,
+        pushes=[PushSpec("impulse", probe.time_s, probe.angle_deg, impulse_ns=impulse)],
+    )
+    return bool(run_episode(cfg).summary()["pushes"][0]["recovered"])
+
+
+def largest_recoverable_impulse(probe: Probe) -> float:
+    lo, hi = 0.0, MAX_IMPULSE_NS
+    if recovers(probe, hi):
+        return hi
+    for _ in range(BISECTION_ITERATIONS):
+        mid = 0.5 * (lo + hi)
+        if recovers(probe, mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def nominal_offsets(gait: str, times: list[float], angle_deg: float) -> dict[float, tuple[float, bool]]:
+    """(capture point ahead of the stance sole along the push, double support?) at each push time."""
+    r = run_episode(EpisodeConfig(gait=gait, steps=STEPS, strategies="none"))
+    log = r.log
+    u = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))])
+    out = {}
+    for t in times:
+        i = int(np.searchsorted(log["t"], t))
+        support = str(log["support"][i])
+        zmp_ref = log["zmp_ref"][i]
+        out[t] = (float(np.dot(log["capture_point"][i] - zmp_ref, u)), support == "double")
+    return out
+
+
+def boundary(gait: str = "normal", angle_deg: float = 0.0, phases: int = 8, workers: int = 2) -> dict:
+    mass = robot.geometry().mass
+    times = push_times(gait, phases)
+    probes = [Probe(gait, s, t, angle_deg) for s in STRATEGY_SETS for t in times]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        impulses = list(pool.map(largest_recoverable_impulse, probes))
+    from pushlab.walking import WalkingController  # z_c of the gait, as the controller uses it
+
+    z_c = WalkingController(gait, steps=0).z_c
+    offsets = nominal_offsets(gait, times, angle_deg)
+    per_phase: dict[str, dict] = {}
+    for probe, impulse in zip(probes, impulses, strict=True):
+        key = f"{probe.time_s:.3f}"
+        entry = per_phase.setdefault(key, {"measured": {}, "analytic": None})
+        entry["measured"][probe.strategies] = impulse / mass
+    for t in times:
+        offset, double = offsets[t]
+        b = bounds(z_c, angle_deg, double_support=double, step_width=GAITS[gait].step_width)
+        per_phase[f"{t:.3f}"]["analytic"] = b.as_dv(offset)
+        per_phase[f"{t:.3f}"]["capture_point_offset_m"] = offset
+    measured = {s: min(per_phase[k]["measured"][s] for k in per_phase) for s in STRATEGY_SETS}
+    analytic = {
+        name: min(per_phase[k]["analytic"][name] for k in per_phase) for name in ("ankle", "hip", "step1", "step_inf")
+    }
+    standing = bounds(z_c, angle_deg, double_support=True, step_width=GAITS[gait].step_width).as_dv()
+    return {
+        "gait": gait,
+        "direction_deg": angle_deg,
+        "phases": phases,
+        "mass_kg": mass,
+        "analytic": analytic,
+        "analytic_standing": standing,
+        "measured": measured,
+        "ratio_to_step1": {s: (measured[s] / analytic["step1"] if analytic["step1"] > 0 else None) for s in measured},
+        "per_phase": per_phase,
+    }

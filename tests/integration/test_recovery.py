@@ -1,0 +1,63 @@
+"""Push recovery in the simulator: detection, strategies taken, outcomes, the boundary command."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from pushlab.config import GAIT_NAMES
+from pushlab.episode import Episode, EpisodeConfig, run_episode
+from pushlab.world import PushSpec
+
+
+@pytest.mark.parametrize("gait", GAIT_NAMES)
+def test_no_false_push_detection_in_60_s_of_unpushed_walking(gait):
+    ep = Episode(EpisodeConfig(gait=gait, steps=72))
+    while ep.tick():
+        pass
+    assert ep.state.t > 59.0 and not ep.fell
+    assert ep.controller.detector.detections == []
+
+
+def test_push_is_detected_within_50_ms_and_reported():
+    ep = Episode(EpisodeConfig(steps=8, pushes=[PushSpec("low", 2.2, 0.0)]))
+    while ep.tick():
+        pass
+    detected = ep.controller.detector.detections[0]
+    assert 0.0 <= detected - 2.2 <= 0.05
+    s = ep.logger.summary(ep.world.pushes, ep.fell, 0.0)
+    p = s["pushes"][0]
+    assert p["recovered"] and p["strategy"] == "ankle" and p["steps_taken"] == 0
+    assert p["capture_point_margin_m"] is not None
+
+
+def test_low_pushes_are_recovered_with_the_ankles_at_every_phase():
+    for t in (2.0, 2.2, 2.4, 2.6, 2.8, 3.0, 3.2, 3.4):
+        p = run_episode(EpisodeConfig(steps=12, strategies="ankle", pushes=[PushSpec("low", t, 0.0)])).summary()
+        assert p["pushes"][0]["recovered"], t
+
+
+def test_a_large_push_makes_the_step_strategy_insert_a_step():
+    r = run_episode(EpisodeConfig(steps=12, pushes=[PushSpec("impulse", 2.0, 0.0, impulse_ns=12.0)]))
+    p = r.summary()["pushes"][0]
+    assert p["strategy"] == "step" and p["steps_taken"] >= 1
+    assert max(r.log["recovery_steps"]) == p["steps_taken"]
+
+
+def test_strategy_none_reports_no_recovery_action():
+    p = run_episode(EpisodeConfig(steps=6, strategies="none", pushes=[PushSpec("medium", 2.0)])).summary()
+    assert p["pushes"][0]["steps_taken"] == 0
+    assert p["strategies"] == "none"
+
+
+def test_boundary_command_prints_measured_next_to_analytic():
+    out = subprocess.run(
+        [sys.executable, "-m", "pushlab.cli", "boundary", "--phases", "1", "--json"],
+        capture_output=True, text=True, check=True, timeout=600,
+    ).stdout
+    b = json.loads(out)
+    assert set(b["analytic"]) == {"ankle", "hip", "step1", "step_inf"}
+    assert set(b["measured"]) == {"none", "ankle", "ankle+hip", "ankle+hip+step"}
+    assert b["analytic"]["ankle"] < b["analytic"]["hip"] < b["analytic"]["step1"] < b["analytic"]["step_inf"]
+    assert all(v > 0.05 for v in b["measured"].values())  # every controller survives a small push
+    assert len(b["per_phase"]) == 1
