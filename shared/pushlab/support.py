@@ -27,7 +27,8 @@ def sole_corners(center: Sequence[float], yaw: float, half_length: float, half_w
     """The four ground corners of a sole rectangle, counter-clockwise."""
     c, s = math.cos(yaw), math.sin(yaw)
     cx, cy = float(center[0]), float(center[1])
-    local = ((half_length, half_width), (-half_length, half_width), (-half_length, -half_width), (half_length, -half_width))
+    hl, hw = half_length, half_width
+    local = ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
     return [(cx + c * x - s * y, cy + s * x + c * y) for x, y in local]
 
 
