@@ -222,3 +222,10 @@ def test_start_while_running_is_refused_and_stop_ends_the_episode(stack):
     assert episode_of(col, R, ep, timeout=10)["end_reason"] == "stopped"
     [(ok, body)] = query(session, f"pushlab/{R}/control/reset")
     assert ok and body["reset"] is True
+
+
+def test_walk_via_zenoh_cli_gives_the_in_process_episode():
+    via = walk_in_process("--steps", "2", "--seed", "3", "--push", "low@0.8", "--via-zenoh")
+    ref = walk_in_process("--steps", "2", "--seed", "3", "--push", "low@0.8")
+    assert via["trajectory_sha256"] == ref["trajectory_sha256"]
+    assert via["clock"] == "lockstep" and via["end_reason"] in ("done", "fell") and "schema" not in via

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import queue
@@ -20,6 +21,7 @@ from pushlab import keys
 from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
 
 STOP_TIMEOUT_S = 5.0
+_COUNTER = itertools.count()
 
 
 class Service:
@@ -28,7 +30,8 @@ class Service:
     def __init__(self, name: str, argv: Sequence[str], env: dict[str, str] | None = None,
                  log_dir: str | None = None):
         self.name = name
-        self.log_path = os.path.join(log_dir or tempfile.gettempdir(), f"pushlab-{name}-{os.getpid()}.log")
+        tag = f"{os.getpid()}-{next(_COUNTER)}"
+        self.log_path = os.path.join(log_dir or tempfile.gettempdir(), f"pushlab-{name}-{tag}.log")
         self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
         cmd = [sys.executable, "-m", "pushlab.cli", "serve", *argv]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self._log, env=env)
