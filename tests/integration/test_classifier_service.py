@@ -173,6 +173,14 @@ def test_bad_requests(server, data):
     assert httpx.get(server.url + "/v1/models/nope").status_code == 404
     big = b'{"task": "gait", "features": [[' + b"0.0, " * (17 * 1024 * 1024 // 5) + b"0.0]]}"
     assert post(big).status_code == 413
+
+    def chunks():  # no Content-Length: the limit is enforced while the body streams in
+        yield b'{"task": "gait", "features": [['
+        for _ in range(900):
+            yield b"0.0, " * 4000
+        yield b"0.0]]}"
+
+    assert post(chunks()).status_code == 413
     metrics = httpx.get(server.url + "/metrics").text
     assert 'pushlab_classifier_requests_total{status="422"}' in metrics
 
