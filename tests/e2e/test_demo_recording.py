@@ -64,7 +64,7 @@ def test_one_recording_per_episode_with_expected_rows(demo):
         for j in JOINT_NAMES:
             assert rows[L.joint(j)] == ticks, j
         for entity in (L.zmp(R, L.MEASURED), L.zmp(R, L.REFERENCE), L.capture_point(R), L.com(R),
-                       L.top_of(L.capture_point(R)), L.zmp_plot("x", L.MEASURED)):
+                       L.zmp_plot("x", L.MEASURED), L.capture_point_plot("y")):
             assert rows[entity] == ticks, entity
         assert 1 <= rows[L.support_polygon(R)] <= ticks
         every = round(CONTROL_HZ / keys.BODIES_HZ)

@@ -60,7 +60,7 @@ def test_one_file_with_expected_rows(tmp_path, events):
     for name in JOINT_NAMES:
         assert rows[L.joint(name)] == ticks
     for path in (L.zmp(R, L.MEASURED), L.zmp(R, L.REFERENCE), L.capture_point(R), L.com(R),
-                 L.top_of(L.zmp(R, L.MEASURED)), L.zmp_plot("x", L.MEASURED), L.capture_point_plot("y")):
+                 L.zmp_plot("x", L.MEASURED), L.capture_point_plot("y")):
         assert rows[path] == ticks, path
     n_bodies = _count(events, keys.BODIES)
     for body in ("trunk", "left_foot", "right_shank", "ball"):
@@ -69,7 +69,6 @@ def test_one_file_with_expected_rows(tmp_path, events):
     assert rows[L.STRATEGY_LOG] == _count(events, keys.STRATEGY)
     assert rows[L.SUMMARY] == 1
     assert 1 <= rows[L.support_polygon(R)] == c.rows["support_polygon"] <= ticks
-    assert rows[L.top_of(L.support_polygon(R))] == c.rows["support_polygon"]
     assert any(p.startswith(f"{L.world(R)}/com_path/") for p in rows)
     assert {L.SIM_TIME, L.STEP} <= timelines(c.path)
     static = entity_rows(c.path, static=True)

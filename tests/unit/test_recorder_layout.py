@@ -18,16 +18,17 @@ def test_joint_paths_are_named_after_the_joints():
     assert sorted(grouped) == sorted(CLASSIFIED_JOINTS)
 
 
-def test_paths_are_distinct_and_top_twins_map_world():
+def test_paths_are_distinct_and_the_top_down_view_shows_the_ground():
     r = "walker"
     paths = [L.body(r, "trunk"), L.ball(r), L.push_arrow(r), L.com(r), L.com_path(r, 3), L.zmp(r, L.MEASURED),
              L.zmp(r, L.REFERENCE), L.capture_point(r), L.support_polygon(r), L.STRATEGY_LOG, L.PUSH_LOG,
              L.CLASSIFIER_LOG, L.STATUS_LOG, L.SUMMARY, L.zmp_plot("x", L.MEASURED), L.capture_point_plot("y")]
     assert len(set(paths)) == len(paths)
     assert L.ball(r) == L.body(r, BALL_BODY)
-    assert L.top_of(L.zmp(r, L.MEASURED)) == "top/walker/zmp/measured"
-    with pytest.raises(ValueError):
-        L.top_of("joints/left_knee")
+    top = L.top_down(r)
+    for p in (L.zmp(r, L.MEASURED), L.capture_point(r), L.support_polygon(r)):
+        assert p.startswith(top[0].removesuffix("**"))
+    assert L.com(r) in top and L.push_arrow(r) in top and f"{L.body(r, 'left_foot')}/**" in top
 
 
 def test_blueprint_builds():

@@ -8,10 +8,9 @@ One recording holds one episode of one robot. Layout (``<robot>`` is the robot i
     world/<robot>/push                     Arrows3D, one row per push (impulse at the trunk)
     world/<robot>/com                      Points3D, COM every tick
     world/<robot>/com_path/<k>             LineStrips3D, one row per second of sim time (the trail)
-    world/<robot>/zmp/{measured,reference} Points3D on the floor, every tick
-    world/<robot>/capture_point            Points3D on the floor, every tick
-    world/<robot>/support_polygon          LineStrips3D on the floor, every tick
-    top/<robot>/...                        the ground quantities and the push in 2D (x forward, y left)
+    world/<robot>/ground/zmp/{measured,reference}  Points3D on the floor, every tick
+    world/<robot>/ground/capture_point     Points3D on the floor, every tick
+    world/<robot>/ground/support_polygon   LineStrips3D on the floor, when it changes
     joints/<joint>                         Scalars [q, q_des], rad, every tick (``<joint>`` from JOINT_NAMES)
     plots/zmp/{x,y}/{measured,reference}   Scalars, m, every tick
     plots/capture_point/{x,y}              Scalars, m, every tick
@@ -42,7 +41,6 @@ JOINT_SERIES: tuple[str, str] = ("q", "q_des")  # the two series of each joint e
 COM_PATH_SEGMENT_S = 1.0
 MEASURED, REFERENCE = "measured", "reference"
 
-TOP = "top"
 JOINTS = "joints"
 PLOTS = "plots"
 EVENTS = "events"
@@ -81,24 +79,27 @@ def com_path(robot: str, k: int) -> str:
     return f"{world(robot)}/com_path/{k:04d}"
 
 
+def ground(robot: str) -> str:
+    """Quantities drawn on the floor (what the top-down view shows, with the feet and the COM)."""
+    return f"{world(robot)}/ground"
+
+
 def zmp(robot: str, which: str) -> str:
-    return f"{world(robot)}/zmp/{which}"
+    return f"{ground(robot)}/zmp/{which}"
 
 
 def capture_point(robot: str) -> str:
-    return f"{world(robot)}/capture_point"
+    return f"{ground(robot)}/capture_point"
 
 
 def support_polygon(robot: str) -> str:
-    return f"{world(robot)}/support_polygon"
+    return f"{ground(robot)}/support_polygon"
 
 
-def top_of(path: str) -> str:
-    """The 2D (top-down) twin of a ``world/<robot>/...`` entity: ``top/<robot>/...``."""
-    head, _, rest = path.partition("/")
-    if head != "world" or not rest:
-        raise ValueError(f"not a world entity: {path!r}")
-    return f"{TOP}/{rest}"
+def top_down(robot: str) -> list[str]:
+    """Contents of the top-down view: the ground quantities, the feet, the COM and its trail, the push."""
+    feet = [f"{body(robot, f'{leg}_foot')}/**" for leg in LEGS]
+    return [f"{ground(robot)}/**", com(robot), f"{world(robot)}/com_path/**", push_arrow(robot), *feet]
 
 
 def joint(name: str) -> str:

@@ -146,11 +146,9 @@ class EpisodeRecording:
         for path, color, radius in styles:
             kw = {} if color is None else {"colors": [color]}
             self.rec.log(path, rr.Points3D.from_fields(radii=[radius], **kw), static=True)
-            self.rec.log(L.top_of(path), rr.Points2D.from_fields(radii=[radius * 0.5], **kw), static=True)
         self.rec.log(L.com(r), rr.Points3D.from_fields(radii=[0.02], colors=[COLORS["com"]]), static=True)
-        for path in (L.support_polygon(r), L.top_of(L.support_polygon(r))):
-            arch = rr.LineStrips3D if path.startswith("world") else rr.LineStrips2D
-            self.rec.log(path, arch.from_fields(colors=[COLORS["support"]], radii=[0.003]), static=True)
+        self.rec.log(L.support_polygon(r), rr.LineStrips3D.from_fields(colors=[COLORS["support"]], radii=[0.003]),
+                     static=True)
         for axis in ("x", "y"):
             for which, color in ((L.MEASURED, COLORS["zmp"]), (L.REFERENCE, COLORS["zmp_ref"])):
                 self.rec.log(L.zmp_plot(axis, which), rr.SeriesLines(colors=[color], names=[f"ZMP {axis} {which}"]),
@@ -211,8 +209,6 @@ class EpisodeRecording:
         self._set_time(t)
         path = L.com_path(self.robot, self._com_seg_k)
         self.rec.log(path, rr.LineStrips3D([pts], colors=[COLORS["com"]], radii=[0.004]))
-        self.rec.log(L.top_of(path),
-                     rr.LineStrips2D([[p[:2] for p in pts]], colors=[COLORS["com"]], radii=[0.003]))
         self._com_seg = [self._com_seg[-1]]
 
     def add_bodies(self, m: dict) -> None:
@@ -251,8 +247,6 @@ class EpisodeRecording:
         label = f"{m.get('level', '?')} {m.get('impulse_ns', 0.0):.2f} N s"
         self.rec.log(L.push_arrow(self.robot), rr.Arrows3D(vectors=[arrow], origins=[tip - arrow],
                                                            colors=[COLORS["push"]], labels=[label], radii=[0.012]))
-        self.rec.log(L.top_of(L.push_arrow(self.robot)), rr.Arrows2D(vectors=[arrow[:2]], origins=[(tip - arrow)[:2]],
-                                                colors=[COLORS["push"]], labels=[label]))
         text = (f"push {m.get('level', '?')}: impulse {m.get('impulse_ns', 0.0):.2f} N s, "
                 f"ball {m.get('ball_speed_mps', 0.0):.2f} m/s, COM dv {m.get('delta_v_mps', 0.0):+.3f} m/s")
         for k in ("strategy", "recovered"):
@@ -355,8 +349,6 @@ class EpisodeRecording:
             kw = {} if rgb is None else {"colors": rgb[mask]}
             p3 = np.hstack([sel, np.full((len(sel), 1), FLOOR_Z)])
             send(name, indexes=idx, columns=rr.Points3D.columns(positions=p3, **kw).partition(mask.astype(np.int32)))
-            send(L.top_of(name), indexes=idx,
-                 columns=rr.Points2D.columns(positions=sel, **kw).partition(mask.astype(np.int32)))
 
         ground(L.zmp(self.robot, L.MEASURED), zmp, has, region_rgb)
         ground(L.zmp(self.robot, L.REFERENCE), ref, np.isfinite(ref).all(axis=1))
@@ -370,12 +362,10 @@ class EpisodeRecording:
         send = self.rec.send_columns
         polys = [_closed(p) for p in c["poly"]]
         plens = np.asarray([1 if p else 0 for p in polys], dtype=np.int32)
-        strips2 = [np.asarray(p, dtype=np.float32) for p in polys if p]
-        strips3 = [np.hstack([s, np.full((len(s), 1), FLOOR_Z, dtype=np.float32)]) for s in strips2]
+        strips3 = [np.hstack([xy, np.full((len(xy), 1), FLOOR_Z, dtype=np.float32)])
+                   for xy in (np.asarray(p, dtype=np.float32) for p in polys if p)]
         send(L.support_polygon(self.robot), indexes=idx,
              columns=rr.LineStrips3D.columns(strips=strips3).partition(plens))
-        send(L.top_of(L.support_polygon(self.robot)), indexes=idx,
-             columns=rr.LineStrips2D.columns(strips=strips2).partition(plens))
 
     def close(self) -> Path:
         """Flush and close the file (idempotent); returns its path."""
