@@ -1,0 +1,71 @@
+"""In-process episode benchmark: real-time factor and the per-tick cost split (prints one JSON object).
+
+Run: ``python -m tests.bench.bench_walking``. Splits a control tick into physics (``mj_step`` of
+one control period), control (``WalkingController.step``) and measurement (sensing, ZMP, support
+polygon, region, log). No timing is asserted anywhere; this only measures.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from datetime import UTC, datetime
+
+import mujoco
+import numpy as np
+
+from pushlab.episode import Episode, EpisodeConfig, run_episode
+
+
+def split(cfg: EpisodeConfig) -> dict:
+    ep = Episode(cfg)
+    w, c = ep.world, ep.controller
+    t_ctl = t_phys = t_meas = 0.0
+    n = 0
+    while not ep.finished:
+        a = time.perf_counter()
+        cmd = c.step(ep.state)
+        b = time.perf_counter()
+        w.apply(cmd)
+        w._start_pushes()
+        mujoco.mj_step(w.model, w.data, nstep=w.nstep)
+        w._update_pushes()
+        mujoco.mj_forward(w.model, w.data)
+        w.seq += 1
+        d = time.perf_counter()
+        ep.state = w.sense()
+        ep.logger.record(ep.state, cmd, w.measure())
+        e = time.perf_counter()
+        t_ctl, t_phys, t_meas, n = t_ctl + b - a, t_phys + d - b, t_meas + e - d, n + 1
+        ep.finished = w.fallen or cmd.done
+    total = t_ctl + t_phys + t_meas
+    return {
+        "ticks": n,
+        "per_tick_us": {"control": 1e6 * t_ctl / n, "physics": 1e6 * t_phys / n, "measurement": 1e6 * t_meas / n},
+        "share": {"control": t_ctl / total, "physics": t_phys / total, "measurement": t_meas / total},
+    }
+
+
+def main() -> dict:
+    cfg = EpisodeConfig(gait="normal", steps=30)
+    rtf = []
+    for _ in range(3):
+        s = run_episode(cfg).summary()
+        rtf.append(s["sim_time_s"] / s["wall_time_s"])
+    out = {
+        "bench": "walking",
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
+                    "mujoco": mujoco.__version__},
+        "episode": {"gait": "normal", "steps": 30, "sim_time_s": s["sim_time_s"]},
+        "real_time_factor": {"median": float(np.median(rtf)), "runs": rtf},
+        "tick_split": split(cfg),
+    }
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main()
