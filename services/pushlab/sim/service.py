@@ -48,6 +48,8 @@ DROP = zenoh.CongestionControl.DROP
 
 
 class SimService:
+    """The sim worker of one robot on one zenoh session (``declare()``, then ``run(stop)``)."""
+
     def __init__(self, session: zenoh.Session, robot: str, timing: Timing | None = None,
                  bodies_hz: float = keys.BODIES_HZ, telemetry_drop: bool = False):
         self.session = session
@@ -121,12 +123,13 @@ class SimService:
             self._finish(self.run_, "interrupted")
         self._publish_status(state="stopped")
 
-    def _pump(self, timeout: float, want: Run | None = None) -> JointCommand | None:
+    def _pump(self, timeout: float, want: Run | None = None, spin: bool | None = None) -> JointCommand | None:
         """Handle events for up to ``timeout`` s; return a command answering ``want``'s seq
-        (spinning for it: it is due within a round trip)."""
+        (spinning for it by default: it is due within a round trip)."""
         deadline = time.perf_counter() + timeout
         run = self.run_
-        spin = want is not None
+        if spin is None and want is not None:
+            spin = True
         while True:
             ev = self.inbox.get(deadline - time.perf_counter(), spin=spin)
             if ev is None:
@@ -272,7 +275,7 @@ class SimService:
             remaining = r.next_tick - time.perf_counter()
             if remaining <= 0:
                 break
-            self._pump(remaining)
+            self._pump(remaining, spin=False)
 
     # -- faults -------------------------------------------------------------------------------
     def _degrade(self, r: Run, reason: str) -> None:
