@@ -488,10 +488,6 @@ def trunk_roll_pitch(quat) -> tuple[float, float]:
     return roll, pitch
 
 
-def other_leg(leg: str) -> str:
-    return "right" if leg == "left" else "left"
-
-
 def horizontal_accel(quat, specific_force) -> np.ndarray:
     """Horizontal acceleration (world) from the pelvis accelerometer's specific force."""
     f = quat_to_mat(quat) @ np.asarray(specific_force)
