@@ -9,7 +9,9 @@
   grows by the joints / bodies encoding that only happens for a subscriber, ``await_command``
   by the CPU the recorder takes from the sim and the controller on a shared machine;
 - ``.rrd`` megabytes per simulated minute;
-- the recorder core alone fed an in-process episode: microseconds per tick, ticks/s on one core.
+- the recorder core alone fed an in-process episode: microseconds per tick, ticks/s on one core;
+- the recorder process fed over Zenoh at fixed rates above lockstep (an episode's messages
+  replayed by a publisher with the sim's congestion control): ticks/s offered, kept, CPU.
 
 No assertions: numbers only. ``BENCH_ROUNDS`` (default 2) rounds of each condition.
 """
@@ -145,6 +147,65 @@ def core_alone(tmp: Path) -> dict:
             "ticks_per_core_s": round(ticks / best)}
 
 
+def paced(tmp: Path, rates: tuple[int, ...] = (1000, 2000, 4000, 8000)) -> list[dict]:
+    """Replay one episode's messages at ``rate`` ticks per wall second into a recorder process."""
+    import zenoh
+    from pushlab import keys
+    from pushlab.config import CONTROL_HZ
+    from pushlab.demo.stack import wait_ready
+    from pushlab.episode import EpisodeConfig, PushSpec
+    from pushlab.recorder import layout as L
+    from pushlab.recorder.readback import entity_rows
+    from pushlab.recorder.replay import episode_events
+    from pushlab.sim.local import Service
+    from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
+
+    cfg = EpisodeConfig(gait="normal", steps=STEPS, pushes=[PushSpec("low", 2.5)])
+    base = list(episode_events(cfg, episode="paced0000000"))
+    ticks = sum(1 for k, _ in base if k.endswith("/joints"))
+    router = loopback_endpoint(free_port())
+    out = []
+    r = Service("bench-router", ["router", "--listen", router], log_dir=str(tmp))
+    try:
+        wait_ready(r)
+        rec = Service("bench-recorder", ["recorder", "--out", str(tmp / "paced"), "--linger", "0.5",
+                                         "--listen", loopback_endpoint(free_port()), "--connect", router],
+                      log_dir=str(tmp))
+        wait_ready(rec)
+        opts = ZenohOptions(listen=[loopback_endpoint(free_port())], connect=[router])
+        with zenoh.open(build_config(opts)) as s:
+            drop = {keys.JOINTS, keys.ZMP, keys.BODIES}  # as the sim publishes them
+            pubs = {}
+            for k, _ in base:
+                if k not in pubs:
+                    cc = zenoh.CongestionControl.DROP if k.rsplit("/", 1)[1] in drop else zenoh.CongestionControl.BLOCK
+                    pubs[k] = s.declare_publisher(k, encoding=zenoh.Encoding.APPLICATION_JSON, congestion_control=cc)
+            time.sleep(1.0)
+            for i, rate in enumerate(rates):
+                ep = f"paced{i:07d}".encode()
+                events = [(k, p.replace(b"paced0000000", ep)) for k, p in base]
+                c0, t0 = _cpu_s(rec.proc.pid), time.perf_counter()
+                n = 0
+                for k, p in events:
+                    pubs[k].put(p)
+                    if k.endswith("/joints"):
+                        n += 1
+                        while time.perf_counter() - t0 < n / rate:
+                            pass
+                wall = time.perf_counter() - t0
+                time.sleep(2.0)  # linger, close
+                cpu = _cpu_s(rec.proc.pid) - c0
+                [f] = sorted((tmp / "paced").glob(f"*-{ep.decode()}.rrd"))
+                rows = entity_rows(f).get(L.joint("left_knee"), 0)
+                out.append({"offered_ticks_per_s": round(ticks / wall), "ticks": ticks, "recorded": rows,
+                            "missing": ticks - rows, "recorder_cpu_s_per_1000_ticks": round(cpu / ticks * 1000, 3),
+                            "sim_s_per_wall_s": round(ticks / CONTROL_HZ / wall, 1)})
+        rec.stop()
+    finally:
+        r.stop()
+    return out
+
+
 def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="pushlab-bench-recorder-"))
     try:
@@ -156,6 +217,7 @@ def main() -> None:
             "scenario": {"levels": list(LEVELS), "crouch": True, "steps": STEPS, "clock": "lockstep"},
             "over_zenoh": over_zenoh(tmp),
             "core_alone": core_alone(tmp),
+            "paced_over_zenoh": paced(tmp),
         }
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
