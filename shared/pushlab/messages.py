@@ -2,7 +2,8 @@
 
 Every message is one JSON object (Zenoh encoding ``application/json``) whose ``schema`` field
 names its kind and version, e.g. ``"pushlab.state/1"``; any client decodes it with a JSON
-parser. Floats are written with Python's shortest round-trip repr, so a ``RobotState`` or
+parser. Floats are written in their shortest round-trip form (Python's repr, or orjson's when
+orjson is installed: the same numbers, about 30x faster), so a ``RobotState`` or
 ``JointCommand`` decoded on the other side is bit-identical to the one sent. Non-finite floats
 (no JSON equivalent) become ``null``.
 
@@ -24,6 +25,14 @@ from pushlab.config import CONTROL_HZ, GAIT_NAMES, PHYSICS_HZ, PUSH_LEVEL_NAMES
 from pushlab.robot import JOINT_NAMES, NUM_JOINTS
 from pushlab.state import JointCommand, RobotState
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+try:  # optional fast codec; the standard library gives the same messages
+    import orjson as _orjson
+
+    _ORJSON_OPTS = _orjson.OPT_SERIALIZE_NUMPY
+except ImportError:  # pragma: no cover - depends on the environment
+    _orjson = None
+    _ORJSON_OPTS = 0
 
 VERSION = 1
 ENCODING = "application/json"
@@ -71,7 +80,13 @@ def _finite(o: Any) -> Any:
 
 
 def dumps(obj: dict) -> bytes:
-    """Strict JSON bytes; NaN / inf become ``null`` (only when present: the fast path is one dumps)."""
+    """Strict JSON bytes; NaN / inf become ``null``. Uses orjson when it is installed (the same
+    JSON, shortest round-trip floats too, about 30x faster), else the standard library."""
+    if _orjson is not None:
+        try:
+            return _orjson.dumps(obj, default=_default, option=_ORJSON_OPTS)
+        except TypeError:  # e.g. an int beyond 64 bits: let the standard library say it
+            pass
     try:
         return json.dumps(obj, separators=(",", ":"), allow_nan=False, default=_default).encode()
     except ValueError:
@@ -106,8 +121,8 @@ def loads(payload: Any) -> Any:
     """Parse JSON from bytes / str / ZBytes; raise ``DecodeError("not_json")``."""
     raw = _as_bytes(payload)
     try:
-        return json.loads(raw)
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        return _orjson.loads(raw) if _orjson is not None else json.loads(raw)
+    except (UnicodeDecodeError, ValueError) as exc:  # orjson.JSONDecodeError is a ValueError
         raise DecodeError("not_json", f"payload is not JSON ({exc})") from None
 
 

@@ -186,14 +186,18 @@ def main() -> None:
     router = Service("bench-router", ["router", "--listen", endpoint])
     try:
         router.wait_ready()
-        raw = raw_pingpong(endpoint, state_bytes, cmd_bytes)
+        # the machine is shared: measure the raw baseline before and after the service paths
+        raw_a = raw_pingpong(endpoint, state_bytes, cmd_bytes)
         echo = control_round_trip(endpoint, cfg, states, "echo")
         ctl = control_round_trip(endpoint, cfg, states)
+        raw_b = raw_pingpong(endpoint, state_bytes, cmd_bytes)
     finally:
         router.stop()
     ls = lockstep(cfg)
+    raw = {k: round((raw_a[k] + raw_b[k]) / 2, 1) for k in ("p50_us", "p99_us")}
+    raw.update(runs=[raw_a, raw_b], ping_bytes=state_bytes, reply_bytes=cmd_bytes)
     out = {
-        "bench": "zenoh", "machine": _machine(),
+        "bench": "zenoh", "machine": _machine(), "json_codec": "orjson" if messages._orjson else "stdlib",
         "raw_pingpong": raw,
         "control_round_trip_echo_core": echo,
         "control_round_trip": ctl,

@@ -26,6 +26,17 @@ def _command(rng, seq=7) -> JointCommand:
                         steps_completed=2)
 
 
+@pytest.fixture(autouse=True, params=["stdlib", "orjson"])
+def codec(request, monkeypatch):
+    """Every test with the standard-library codec and, where it is installed, with orjson."""
+    if request.param == "orjson":
+        monkeypatch.setattr(m, "_orjson", pytest.importorskip("orjson"))
+        monkeypatch.setattr(m, "_ORJSON_OPTS", m._orjson.OPT_SERIALIZE_NUMPY)
+    else:
+        monkeypatch.setattr(m, "_orjson", None)
+    return request.param
+
+
 def _bits(x):
     return np.asarray(x, dtype=np.float64).view(np.uint64).tolist()
 
@@ -94,6 +105,9 @@ def test_state_with_bad_fields_is_rejected(field, value):
     obj[field] = value
     with pytest.raises(m.DecodeError) as exc:
         m.decode_state(json.dumps(obj).encode())
+    if exc.value.reason == "not_json":  # orjson refuses the NaN token outright
+        assert "NaN" in json.dumps(obj)
+        return
     assert exc.value.reason == "bad_field"
     assert field in str(exc.value)
 
@@ -107,6 +121,15 @@ def test_command_must_be_finite_and_complete():
     del obj["done"]
     with pytest.raises(m.DecodeError, match="done"):
         m.decode_command(json.dumps(obj))
+
+
+def test_random_floats_survive_exactly():
+    rng = np.random.default_rng(7)
+    xs = [float(x) for x in rng.standard_normal(20000) * 10.0 ** rng.uniform(-300, 300, 20000)]
+    xs += [5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, -0.0, 0.1, 1 / 3]
+    back = m.loads(m.dumps({"xs": xs}))["xs"]
+    assert _bits(back) == _bits(xs)
+    assert json.loads(m.dumps({"xs": xs}))["xs"] == xs  # any JSON parser reads the same numbers
 
 
 def test_non_finite_floats_become_null_and_numpy_is_accepted():
