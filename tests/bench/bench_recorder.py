@@ -147,8 +147,11 @@ def core_alone(tmp: Path) -> dict:
             "ticks_per_core_s": round(ticks / best)}
 
 
-def paced(tmp: Path, rates: tuple[int, ...] = (1000, 2000, 4000, 8000)) -> list[dict]:
-    """Replay one episode's messages at ``rate`` ticks per wall second into a recorder process."""
+def paced(tmp: Path, rates: tuple[int, ...] = (1000, 2000, 4000, 8000), tick_cc: str = "drop") -> list[dict]:
+    """Replay one episode's messages at ``rate`` ticks per wall second into a recorder process.
+
+    ``tick_cc`` is the congestion control of the tick streams (joints, zmp, bodies): ``drop`` as
+    the sim publishes them today (a full queue anywhere on the way drops), or ``block``."""
     import zenoh
     from pushlab import keys
     from pushlab.config import CONTROL_HZ
@@ -160,6 +163,7 @@ def paced(tmp: Path, rates: tuple[int, ...] = (1000, 2000, 4000, 8000)) -> list[
     from pushlab.sim.local import Service
     from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
 
+    tmp.mkdir(parents=True, exist_ok=True)
     cfg = EpisodeConfig(gait="normal", steps=STEPS, pushes=[PushSpec("low", 2.5)])
     base = list(episode_events(cfg, episode="paced0000000"))
     ticks = sum(1 for k, _ in base if k.endswith("/joints"))
@@ -174,15 +178,16 @@ def paced(tmp: Path, rates: tuple[int, ...] = (1000, 2000, 4000, 8000)) -> list[
         wait_ready(rec)
         opts = ZenohOptions(listen=[loopback_endpoint(free_port())], connect=[router])
         with zenoh.open(build_config(opts)) as s:
-            drop = {keys.JOINTS, keys.ZMP, keys.BODIES}  # as the sim publishes them
+            tick_streams = {keys.JOINTS, keys.ZMP, keys.BODIES}
+            tick = zenoh.CongestionControl.DROP if tick_cc == "drop" else zenoh.CongestionControl.BLOCK
             pubs = {}
             for k, _ in base:
                 if k not in pubs:
-                    cc = zenoh.CongestionControl.DROP if k.rsplit("/", 1)[1] in drop else zenoh.CongestionControl.BLOCK
+                    cc = tick if k.rsplit("/", 1)[1] in tick_streams else zenoh.CongestionControl.BLOCK
                     pubs[k] = s.declare_publisher(k, encoding=zenoh.Encoding.APPLICATION_JSON, congestion_control=cc)
             time.sleep(1.0)
             for i, rate in enumerate(rates):
-                ep = f"paced{i:07d}".encode()
+                ep = f"paced{tick_cc[0]}{i:06d}".encode()
                 events = [(k, p.replace(b"paced0000000", ep)) for k, p in base]
                 c0, t0 = _cpu_s(rec.proc.pid), time.perf_counter()
                 n = 0
@@ -190,8 +195,9 @@ def paced(tmp: Path, rates: tuple[int, ...] = (1000, 2000, 4000, 8000)) -> list[
                     pubs[k].put(p)
                     if k.endswith("/joints"):
                         n += 1
-                        while time.perf_counter() - t0 < n / rate:
-                            pass
+                        ahead = n / rate - (time.perf_counter() - t0)
+                        if ahead > 0.002:  # sleep, do not spin: the publisher shares the 2 cores
+                            time.sleep(ahead)
                 wall = time.perf_counter() - t0
                 time.sleep(2.0)  # linger, close
                 cpu = _cpu_s(rec.proc.pid) - c0
@@ -217,7 +223,8 @@ def main() -> None:
             "scenario": {"levels": list(LEVELS), "crouch": True, "steps": STEPS, "clock": "lockstep"},
             "over_zenoh": over_zenoh(tmp),
             "core_alone": core_alone(tmp),
-            "paced_over_zenoh": paced(tmp),
+            "paced_over_zenoh_drop": paced(tmp / "drop", tick_cc="drop"),
+            "paced_over_zenoh_block": paced(tmp / "block", tick_cc="block"),
         }
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
