@@ -177,3 +177,22 @@ def test_serve_grpc_streams_too_and_closes_promptly(tmp_path, events):
     assert time.perf_counter() - t0 < 10.0
     assert entity_rows(core.closed[0].path)[L.joint("left_knee")] == _count(events, keys.JOINTS)
     del hub
+
+
+def test_only_the_sims_status_changes_are_logged(tmp_path, events):
+    core = RecorderCore(tmp_path, models=lambda r: None)
+    for k, p in events[:10]:
+        core.handle(k, p)
+
+    def status(**body) -> bytes:
+        return json.dumps({"schema": "pushlab.status/1", "robot": R, "episode": "ep0000000001", **body}).encode()
+
+    for body in ({"role": "sim", "state": "running", "health": "ok"}, {"role": "sim", "state": "running",
+                 "health": "ok"}, {"role": "controller", "health": "ok", "states": 3},
+                 {"role": "sim", "state": "degraded", "health": "degraded", "degraded": True,
+                  "degrade_reason": "no command (timeout)"}):
+        core.handle(keys.status_key(R), status(**body))
+    [c] = core.close_all()
+    assert c.rows["status"] == 2
+    texts = [t[0] for t in column(c.path, L.STATUS_LOG, "TextLog:text")]
+    assert texts == ["sim running / ok", "sim degraded / degraded (no command (timeout))"]

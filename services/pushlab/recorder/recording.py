@@ -276,6 +276,9 @@ class EpisodeRecording:
         self.rows["prediction"] += 1
 
     def add_status(self, m: dict) -> None:
+        """The sim's state and health, logged when they change (controllers' status is skipped)."""
+        if m.get("role", "sim") != "sim":
+            return
         key = (m.get("state"), m.get("health"), m.get("degrade_reason"))
         if key == self._last_status:
             return
