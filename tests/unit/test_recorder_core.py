@@ -196,3 +196,11 @@ def test_only_the_sims_status_changes_are_logged(tmp_path, events):
     assert c.rows["status"] == 2
     texts = [t[0] for t in column(c.path, L.STATUS_LOG, "TextLog:text")]
     assert texts == ["sim running / ok", "sim degraded / degraded (no command (timeout))"]
+
+
+def test_parked_ball_is_hidden_and_shown_in_flight(tmp_path, events):
+    core = _record(tmp_path, events, flush_rows=64)
+    scales = column(core.closed[0].path, L.ball(R), "Transform3D:scale")
+    flat = {tuple(s[0]) for s in scales}
+    assert flat == {(0.0, 0.0, 0.0), (1.0, 1.0, 1.0)}  # parked under the floor, then flying
+    assert len(scales) == _count(events, keys.BODIES)

@@ -18,11 +18,12 @@ import rerun as rr
 from pushlab.recorder import layout as L
 from pushlab.recorder.blueprint import blueprint
 from pushlab.recorder.model import RobotModel
-from pushlab.robot import JOINT_NAMES, ROOT_BODY
+from pushlab.robot import BALL_BODY, JOINT_NAMES, ROOT_BODY
 
 NAN2 = (math.nan, math.nan)
 ARROW_M_PER_NS = 0.04  # push arrow length per N s of impulse
 FLOOR_Z = 0.002  # ground quantities are drawn just above the floor
+PARKED_BELOW_Z = -1.0  # the sim parks the ball under the floor between pushes
 POLYGON_TOL_M = 1e-3  # the support polygon is logged again once a vertex moved this far
 COLORS = {
     "zmp": (230, 60, 60), "zmp_ref": (60, 120, 230), "cp": (240, 170, 20), "com": (40, 170, 80),
@@ -212,14 +213,19 @@ class EpisodeRecording:
         self._com_seg = [self._com_seg[-1]]
 
     def add_bodies(self, m: dict) -> None:
-        for name, pose in m["bodies"].items():
+        bodies = m["bodies"]
+        trunk = bodies.get(ROOT_BODY)
+        if trunk is not None:
+            self._trunk = tuple(trunk["pos"])
+        for name, pose in bodies.items():
             buf = self._bodies.get(name)
             if buf is None:
                 buf = self._bodies[name] = _Ticks()
             w, x, y, z = pose["quat"]
-            buf.add(m["seq"], m["t"], pos=pose["pos"], quat=(x, y, z, w))
-            if name == ROOT_BODY:
-                self._trunk = tuple(pose["pos"])
+            pos, scale = pose["pos"], 1.0
+            if name == BALL_BODY and pos[2] < PARKED_BELOW_Z and self._trunk is not None:
+                pos, scale = self._trunk, 0.0  # parked under the floor: hidden, out of the view's bounds
+            buf.add(m["seq"], m["t"], pos=pos, quat=(x, y, z, w), scale=scale)
         self.rows["bodies"] += 1
         self._pending += 1
 
@@ -323,9 +329,12 @@ class EpisodeRecording:
             if len(buf):
                 idx, c = buf.take()
                 path = L.body(self.robot, name)
+                extra = {}
+                if name == BALL_BODY:  # every chunk carries it: a later one must undo a zero scale
+                    extra["scale"] = np.repeat(np.asarray(c["scale"], dtype=np.float32)[:, None], 3, axis=1)
                 self.rec.send_columns(path, indexes=idx, columns=rr.Transform3D.columns(
                     translation=np.asarray(c["pos"], dtype=np.float32),
-                    quaternion=np.asarray(c["quat"], dtype=np.float32)))
+                    quaternion=np.asarray(c["quat"], dtype=np.float32), **extra))
 
     def _flush_joints(self) -> None:
         idx, c = self._joints.take()
