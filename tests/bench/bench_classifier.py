@@ -28,7 +28,8 @@ import numpy as np
 PY = sys.executable
 PUSHLAB = [PY, "-m", "pushlab.cli"]
 GEN_TRIALS = int(os.environ.get("BENCH_TRIALS", "10"))
-DURATION_S = float(os.environ.get("BENCH_SECONDS", "3"))
+DURATION_S = float(os.environ.get("BENCH_SECONDS", "4.5"))  # per endpoint and connection count
+ROUNDS = 3
 
 
 def _pct(ts: list[float]) -> dict:
@@ -76,6 +77,17 @@ def load(port: int, path: str, body: bytes, conns: int, seconds: float = DURATIO
     asyncio.run(run())  # warm-up is the first 10 % of requests, dropped below
     kept = lat[len(lat) // 10 :]
     return {"connections": conns, "req_per_s": round(len(lat) / seconds, 1), **_pct(kept)}
+
+
+def paired_load(port: int, body: bytes, conns: int, rounds: int = ROUNDS) -> tuple[dict, dict]:
+    """Alternate short rounds of ``/v1/classify`` and ``/v1/ping`` (other load on the machine
+    then hits both alike); each endpoint's round with the median rate is reported."""
+    runs: dict[str, list[dict]] = {"/v1/classify": [], "/v1/ping": []}
+    for _ in range(rounds):
+        for path in runs:
+            runs[path].append(load(port, path, body, conns, DURATION_S / rounds))
+    pick = lambda rs: sorted(rs, key=lambda r: r["req_per_s"])[len(rs) // 2]  # noqa: E731
+    return pick(runs["/v1/classify"]), pick(runs["/v1/ping"])
 
 
 def one_shot(port: int, path: str, body: bytes, n: int) -> tuple[list[float], int, bytes]:
@@ -180,7 +192,7 @@ def main() -> dict:
     result: dict = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
-                    "python": platform.python_version()},
+                    "python": platform.python_version(), "loadavg_at_start": os.getloadavg()},
     }
     with tempfile.TemporaryDirectory(prefix="pushlab-bench-") as tmp:
         tmp = Path(tmp)
@@ -204,8 +216,7 @@ def main() -> dict:
             vec = json.dumps({"task": "gait", "features": [[0.1] * len(model.features)]}).encode()
             http = {}
             for conns in (1, 10):
-                c = load(port, "/v1/classify", vec, conns)
-                b = load(port, "/v1/ping", vec, conns)
+                c, b = paired_load(port, vec, conns)
                 http[f"{conns}_connections"] = {"classify": c, "ping": b,
                                                 "ratio": round(c["req_per_s"] / b["req_per_s"], 3)}
             result["feature_vector"] = http
