@@ -64,6 +64,16 @@ def add_zenoh_args(parser: argparse.ArgumentParser, default_mode: str | None = N
     )
 
 
+def robot_id(text: str) -> str:
+    """argparse type for ``--robot``: a valid robot id (one key chunk)."""
+    from pushlab.keys import check_robot_id
+
+    try:
+        return check_robot_id(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def build_config(opts: ZenohOptions | None = None, env: dict[str, str] | None = None):
     """A ``zenoh.Config`` from the options; multicast scouting off unless asked for."""
     import zenoh

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from pushlab.zenoh_config import add_zenoh_args
+from pushlab.zenoh_config import add_zenoh_args, robot_id
 
 
 def register(sub, serve_sub) -> None:  # noqa: ARG001
     p = serve_sub.add_parser("controller", help="answer robots' states with joint commands over Zenoh")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--robot", action="append", metavar="ID", help="serve this robot (repeatable)")
+    g.add_argument("--robot", action="append", metavar="ID", type=robot_id, help="serve this robot (repeatable)")
     g.add_argument("--all", action="store_true", help="serve every robot on the network (default)")
     p.add_argument("--core", choices=("walking", "echo"), default="walking",
                    help="controller core: walking (pushlab.episode.make_controller) or echo (a null core "

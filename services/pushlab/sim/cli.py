@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 
 from pushlab import keys
-from pushlab.zenoh_config import add_zenoh_args
+from pushlab.zenoh_config import add_zenoh_args, robot_id
 
 
 def register(sub, serve_sub) -> None:  # noqa: ARG001
     p = serve_sub.add_parser("sim", help="run the MuJoCo sim worker of one robot over Zenoh")
-    p.add_argument("--robot", required=True, metavar="ID", help="robot id (one key chunk)")
+    p.add_argument("--robot", required=True, metavar="ID", type=robot_id, help="robot id (one key chunk)")
     p.add_argument("--bodies-hz", type=float, default=keys.BODIES_HZ,
                    help=f"body poses rate in sim time (default {keys.BODIES_HZ:g}; 0 = off)")
     p.add_argument("--lockstep-timeout", type=float, default=2.0, metavar="S",
