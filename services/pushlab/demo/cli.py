@@ -36,6 +36,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
 
 def _demo(args: argparse.Namespace) -> int:
     import json
+    import signal
     import sys
     from pathlib import Path
 
@@ -50,8 +51,16 @@ def _demo(args: argparse.Namespace) -> int:
     if args.steps:
         opts.steps = args.steps
     progress = Progress(sys.stderr if args.json else sys.stdout)
+
+    def on_term(signum, frame) -> None:  # noqa: ARG001 - SIGTERM stops the services like Ctrl-C
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)
     try:
         result = run_demo(opts, progress)
+    except KeyboardInterrupt:
+        progress("interrupted; every process it started is stopped")
+        return 130
     except (RuntimeError, TimeoutError) as exc:
         progress(f"demo failed: {exc}")
         if args.json:

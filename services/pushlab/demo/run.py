@@ -194,6 +194,10 @@ def run_demo(opts: DemoOptions, progress) -> dict[str, Any]:
             for s in subs:
                 s.undeclare()
             pub.undeclare()
+        for name in stack.dead():
+            if name in ("recorder", "classifier"):
+                notes[name] = f"exited during the run (log: {stack.services[name].log_path})"
+                progress(f"{name} {notes[name]}")
     finally:
         progress("stopping services")
         codes = stack.stop()
