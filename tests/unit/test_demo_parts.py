@@ -1,0 +1,85 @@
+"""The demo's pieces without processes: the row rebuilt from the streams equals the in-process log,
+the scenario, the table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pushlab.demo.collect import EpisodeCollector
+from pushlab.demo.scenario import CROUCH_GAIT, scenario
+from pushlab.demo.table import render
+from pushlab.messages import encode, encode_command, encode_state, zmp_body
+
+
+@pytest.fixture(scope="module")
+def streamed():
+    """An in-process episode, and the state / zmp / command messages a client would have seen."""
+    from pushlab.episode import Episode, EpisodeConfig, PushSpec
+
+    cfg = EpisodeConfig(gait="normal", steps=2, pushes=[PushSpec("low", 1.6)])
+    ep = Episode(cfg)
+    col = EpisodeCollector("e1")
+    meas = ep.world.measure()
+    while True:
+        st = ep.state
+        col.add_zmp(encode("zmp", {"episode": "e1", **zmp_body(st.seq, st.t, meas.to_dict())}, "w"))
+        if ep.finished:
+            break
+        col.add_state(encode_state("w", "e1", cfg.to_dict(), st))
+        col.add_state(encode_state("w", "e1", cfg.to_dict(), st))  # a lockstep resend
+        cmd = ep.controller.step(st)
+        col.add_command(encode_command("w", "e1", cmd))
+        col.add_command(encode_command("w", "other", cmd))  # another episode's traffic
+        ep.state = ep.world.step(cmd)
+        meas = ep.world.measure()
+        ep.logger.record(ep.state, cmd, meas)
+        ep.finished = ep.world.fallen or cmd.done
+    return cfg, ep.logger.log(), col
+
+
+def test_collected_log_equals_the_in_process_log(streamed):
+    _, log, col = streamed
+    got = col.log()
+    n = len(got["t"])
+    assert n == len(log["t"]) - 1  # the final state is not sent to a controller
+    for k in ("t", "q", "qd", "com", "com_vel", "accel", "gyro", "capture_point"):
+        np.testing.assert_array_equal(got[k], log[k][:n], err_msg=k)
+    for k in ("zmp", "zmp_ref"):
+        np.testing.assert_array_equal(np.nan_to_num(got[k], nan=9.0), np.nan_to_num(log[k][:n], nan=9.0), k)
+    for k in ("region", "strategy", "support"):
+        assert list(got[k]) == list(log[k][:n]), k
+    assert col.ignored >= 1
+
+
+def test_row_is_a_classifier_episode(streamed):
+    from pushlab import features as F
+
+    cfg, _, col = streamed
+    row = col.row(cfg.gait, cfg.resolved_speed)
+    assert row["gait"] == "normal" and row["speed"] == cfg.resolved_speed
+    assert np.isfinite(F.episode_features("push", row)).all()
+    assert row["zmp_ref_x"][0] is None  # no command before the first tick: JSON null
+
+
+def test_scenario_normal_levels_then_one_crouch():
+    eps = scenario()
+    assert [e.level for e in eps[:4]] == ["low", "medium", "medium-high", "high"]
+    assert all(e.gait == "normal" and e.angle_deg == 0.0 for e in eps[:4])
+    assert eps[4].gait == CROUCH_GAIT and len(eps) == 5
+    req = eps[0].start_request()
+    assert req["clock"] == "lockstep" and req["pushes"][0]["level"] == "low"
+    with pytest.raises(ValueError):
+        scenario(("huge",))
+
+
+def test_table_has_every_column_and_placeholders():
+    rows = [{"name": "normal-low", "level": "low", "impulse_ns": 3.97, "delta_v_mps": 0.102, "strategy": "ankle",
+             "recovered": True, "predicted": "low", "region": "single_support_safe"},
+            {"name": "normal-high", "level": "high", "impulse_ns": 14.8, "delta_v_mps": 0.49, "strategy": "step",
+             "recovered": False, "predicted": None, "region": "outside"}]
+    lines = render(rows).splitlines()
+    for head in ("push level", "impulse N s", "COM dv m/s", "strategy", "recovered", "predicted level",
+                 "ZMP region"):
+        assert head in lines[0]
+    assert "+0.102" in lines[2] and "yes" in lines[2]
+    assert "no (fell)" in lines[3] and " - " in lines[3]
