@@ -201,6 +201,7 @@ def train(
         "core_mismatch": len(cores) > 1,  # train and test data came from different simulator code
         "dataset": str(Path(dataset).resolve()),
         "test_dataset": str(Path(test_dataset).resolve()) if test_dataset else None,
+        "test_dataset_hash": dstore.dataset_hash(Path(test_dataset)) if test_dataset else None,
         "seed": seed,
         "train_seconds": round(time.perf_counter() - t0, 3),
     }
