@@ -14,8 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pushlab.keys import classifier_key
-
 TASK = "push"
 PUSHLAB = [sys.executable, "-m", "pushlab.cli"]
 QUERY_TIMEOUT_S = 10.0
@@ -73,25 +71,13 @@ def _last_line(text: str) -> str:
 
 def ask(session: Any, row: dict, task: str = TASK, timeout: float = QUERY_TIMEOUT_S) -> tuple[dict | None, str]:
     """Ask ``pushlab/classifier/<task>`` about one episode; ``(prediction, "")`` or ``(None, reason)``."""
-    import zenoh
-
-    body = json.dumps({"task": task, "episodes": [row]})
     try:
-        replies = list(session.get(classifier_key(task), payload=body, encoding=zenoh.Encoding.APPLICATION_JSON,
-                                   timeout=timeout))
-    except zenoh.ZError as exc:
-        return None, f"query failed: {exc}"
-    if not replies:
-        return None, "no classifier answered"
-    r = replies[0]
-    if r.ok is None:
-        try:
-            err = json.loads(r.err.payload.to_bytes())
-            return None, f"{err.get('status')}: {err.get('detail')}"
-        except ValueError:
-            return None, r.err.payload.to_string()[:200]
-    out = json.loads(r.ok.payload.to_bytes())
+        from pushlab.classifier.client import ClassifierError, query
+    except ImportError as exc:  # the classifier package is not installed
+        return None, f"no classifier client ({exc})"
+    try:
+        out = query(session, task, {"task": task, "episodes": [row]}, timeout=timeout)
+    except ClassifierError as exc:
+        return None, str(exc)
     preds = out.get("predictions") or []
-    if not preds:
-        return None, "empty answer"
-    return preds[0], ""
+    return (preds[0], "") if preds else (None, "empty answer")
