@@ -65,3 +65,4 @@ def record_figures(path: Path, model: Model, Ztr, ytr, ctr, Zte, yte, cte, held:
                                      radii=0.15))
     _log_confusion(rec, rr, model, np.asarray(held["confusion"]), held)
     rec.flush()
+    rec.disconnect()  # closes the file before the model folder is renamed into place
