@@ -140,6 +140,7 @@ def test_held_out_episodes_over_rest(server, data, task, kind):
     assert {p["model_id"] for p in preds} == {trained["id"]}
     acc = float(np.mean([p["label"] == x[label_col] for p, x in zip(preds, rows, strict=True)]))
     assert abs(acc - trained["metrics"]["held_out"]["accuracy"]) < 1e-9  # server == training evaluation
+    print(f"{task}: held-out accuracy {acc:.3f} on {len(rows)} episodes, features {trained['features']}")
     if task in FLOORS:
         assert acc >= FLOORS[task], (task, acc, trained["metrics"]["held_out"]["confusion"])
     info = httpx.get(f"{server.url}/v1/models/{trained['id']}").json()
