@@ -65,6 +65,7 @@ def test_one_file_with_expected_rows(tmp_path, events):
     n_bodies = _count(events, keys.BODIES)
     for body in ("trunk", "left_foot", "right_shank", "ball"):
         assert rows[L.body(R, body)] == n_bodies
+    assert L.body(R, "left_hip_yaw_link") not in rows  # no shapes, nothing to pose
     assert rows[L.push_arrow(R)] == 1
     assert rows[L.STRATEGY_LOG] == _count(events, keys.STRATEGY)
     assert rows[L.SUMMARY] == 1

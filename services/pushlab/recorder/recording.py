@@ -95,6 +95,7 @@ class EpisodeRecording:
         self.rec.send_recording_name(f"{robot} {episode}")
         self.rec.send_blueprint(blueprint(robot))
         self.model = model
+        self._drawn: set[str] | None = set(model.bodies) if model is not None else None
         self.joint_names: tuple[str, ...] = tuple(model.joint_names) if model and model.joint_names else JOINT_NAMES
         self._joints = _Ticks()
         self._zmp = _Ticks()
@@ -218,6 +219,8 @@ class EpisodeRecording:
         if trunk is not None:
             self._trunk = tuple(trunk["pos"])
         for name, pose in bodies.items():
+            if self._drawn is not None and name not in self._drawn:
+                continue  # a link without shapes (hip yaw / roll, ankle): nothing to pose
             buf = self._bodies.get(name)
             if buf is None:
                 buf = self._bodies[name] = _Ticks()
