@@ -2,8 +2,8 @@
 
 One recording holds one episode of one robot. Layout (``<robot>`` is the robot id)::
 
-    world/<robot>/bodies/<body>            Transform3D per bodies message (world pose of the body)
-    world/<robot>/bodies/<body>/geoms      static Boxes3D / Capsules3D / Ellipsoids3D (body frame)
+    world/<robot>/bodies/<body>            Transform3D per bodies message (world pose; bodies with shapes)
+    world/<robot>/bodies/<body>/geoms/{box,capsule,sphere}  static Boxes3D / Capsules3D / Ellipsoids3D
     world/<robot>/bodies/ball              the pushing ball (a body like the others; parked under the floor)
     world/<robot>/push                     Arrows3D, one row per push (impulse at the trunk)
     world/<robot>/com                      Points3D, COM every tick
