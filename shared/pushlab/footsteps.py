@@ -136,17 +136,31 @@ def append_steps(
 def append_pause_and_walk(
     phases: list[Phase], gait: Gait, speed: float, t: float, feet: dict[str, np.ndarray], steps: int, pause_s: float
 ) -> float:
-    """Bring the ZMP between the feet, stand ``pause_s``, then walk ``steps`` more from the rear foot."""
+    """After a recovery step: weight onto the front foot, bring the rear foot beside it, stand
+    ``pause_s``, then walk the remaining steps (the closing step counts as one)."""
+    front = "left" if feet["left"][0] >= feet["right"][0] else "right"
+    rear = other(front)
+    t_ss = gait.step_period * (1.0 - gait.double_support_ratio)
+    phases.append(Phase("double", t, t + FIRST_SHIFT_S, phases[-1].zmp_to.copy(), feet[front].copy()))
+    t += FIRST_SHIFT_S
+    if steps > 0:
+        side = 1.0 if rear == "left" else -1.0
+        target = np.array([feet[front][0], feet[front][1] + side * gait.step_width])
+        phases.append(Phase("single", t, t + t_ss, feet[front].copy(), feet[front].copy(), stance=front,
+                            swing_from=feet[rear].copy(), swing_to=target.copy()))
+        t += t_ss
+        feet[rear] = target
+        steps -= 1
     mid = (feet["left"] + feet["right"]) / 2.0
-    phases.append(Phase("double", t, t + FINAL_SHIFT_S, phases[-1].zmp_to.copy(), mid))
+    phases.append(Phase("double", t, t + FINAL_SHIFT_S, feet[front].copy(), mid))
     t += FINAL_SHIFT_S
     phases.append(Phase("double", t, t + pause_s, mid, mid))
     t += pause_s
     if steps <= 0:
         return t
-    swing = "left" if feet["left"][0] < feet["right"][0] else "right"
-    phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[other(swing)].copy()))
-    return append_steps(phases, gait, speed, t + FIRST_SHIFT_S, feet, swing, steps)
+    first_swing = "right"
+    phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[other(first_swing)].copy()))
+    return append_steps(phases, gait, speed, t + FIRST_SHIFT_S, feet, first_swing, steps)
 
 
 def swing_profile(s: float) -> tuple[float, float]:

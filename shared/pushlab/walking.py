@@ -52,6 +52,7 @@ MIN_RECOVERY_SWING_S = 0.25
 MAX_RECOVERY_SWING_S = 0.40
 ANKLE_BIAS_MAX = 0.08  # rad: keeps the ankle strategy's torque within what the sole can carry
 ANKLE_USE = 0.8  # fraction of the CoP reach the ankle strategy is trusted with
+TOUCHDOWN_FRACTION = 0.15  # of the weight on a swing sole: it has landed
 DECIDE_AFTER_S = 0.06  # the strategy is chosen once the push is over (or this long after detection)
 
 
@@ -72,6 +73,8 @@ class WalkingOptions:
     ankle_cp_gain: float = 0.0
     #: after a capture step: stand this long (s) before walking on (0: walk on at once)
     pause_after_step: float = 0.5
+    #: a recovery swing that touches the floor early lands there and then
+    early_touchdown: bool = True
     gains: StabilizerGains = field(default_factory=StabilizerGains)
 
 
@@ -218,6 +221,8 @@ class WalkingController:
     # -- the control tick ----------------------------------------------------------------------
     def step(self, state: RobotState) -> JointCommand:
         t = self.k * self.dt
+        if self.opt.early_touchdown:
+            self._early_touchdown(t, state)
         self._advance_phase(t)
         com = np.asarray(state.com[:2])
         com_vel = np.asarray(state.com_vel[:2])
@@ -451,12 +456,19 @@ class WalkingController:
         stance = other(swing)
         stance_xy = self.feet[stance][:2].copy()
         target = capture_step_target(nominal + xi_err * math.exp(self.omega * duration), stance_xy, swing)
-        phases = self.plan.phases[:i]
-        phases.append(
-            Phase("single", t, t + duration, stance_xy.copy(), stance_xy.copy(), stance=stance,
-                  swing_from=start_xy.copy(), swing_to=target.copy(), recovery=True, swing_z0=float(z0))
-        )
-        t_end = t + duration
+        swing_phase = Phase("single", t, t + duration, stance_xy.copy(), stance_xy.copy(), stance=stance,
+                            swing_from=start_xy.copy(), swing_to=target.copy(), recovery=True, swing_z0=float(z0))
+        self._replan(i, swing_phase, state)
+        self._soft_ankle_until = t + duration
+        self.recovery_steps += 1
+        self.hip.active = False
+        self._set_strategy("step", t)
+
+    def _replan(self, i: int, swing_phase: Phase, state: RobotState) -> None:
+        """Phases before ``i`` kept, then ``swing_phase`` (a recovery step), then the rest of the walk."""
+        stance, swing = swing_phase.stance, other(swing_phase.stance)
+        stance_xy, target, t_end = swing_phase.zmp_from, swing_phase.swing_to, swing_phase.t1
+        phases = self.plan.phases[:i] + [swing_phase]
         phases.append(Phase("double", t_end, t_end + RECOVERY_DS_S, stance_xy.copy(), target.copy()))
         feet = {stance: stance_xy.copy(), swing: target.copy()}
         left_after = max(0, self.steps_planned - self.steps_completed - 1)
@@ -469,10 +481,20 @@ class WalkingController:
         self._phase_index = i
         self._rebuild_reference()
         self._resync(state)
-        self._soft_ankle_until = t_end
-        self.recovery_steps += 1
-        self.hip.active = False
-        self._set_strategy("step", t)
+
+    def _early_touchdown(self, t: float, state: RobotState) -> None:
+        """A recovery swing that meets the floor early lands there and then (no driving it in)."""
+        ph = self.plan.phases[self._phase_index]
+        if ph.kind != "single" or not ph.recovery or t - ph.t0 < 0.4 * ph.duration or t >= ph.t1:
+            return
+        leg = other(ph.stance)
+        if state.foot_force[robot.LEGS.index(leg)] < TOUCHDOWN_FRACTION * self.geo.mass * GRAVITY:
+            return
+        landed = np.asarray(state.foot_pos[robot.LEGS.index(leg)][:2], dtype=float)
+        swing_phase = Phase("single", ph.t0, t, ph.zmp_from, ph.zmp_to, stance=ph.stance, swing_from=ph.swing_from,
+                            swing_to=landed, recovery=True, swing_z0=ph.swing_z0)
+        self._replan(self._phase_index, swing_phase, state)
+        self._soft_ankle_until = min(self._soft_ankle_until, t)
 
 
 def quat_to_mat(quat) -> np.ndarray:
