@@ -65,6 +65,7 @@ def _per_tick(phases: dict) -> dict:
 
 def over_zenoh(tmp: Path) -> dict:
     import zenoh
+
     from pushlab import keys
     from pushlab.config import CONTROL_HZ
     from pushlab.demo.scenario import ROBOT, scenario
@@ -153,6 +154,7 @@ def paced(tmp: Path, rates: tuple[int, ...] = (1000, 2000, 4000, 8000), tick_cc:
     ``tick_cc`` is the congestion control of the tick streams (joints, zmp, bodies): ``drop`` as
     the sim publishes them today (a full queue anywhere on the way drops), or ``block``."""
     import zenoh
+
     from pushlab import keys
     from pushlab.config import CONTROL_HZ
     from pushlab.demo.stack import wait_ready

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from pushlab import keys
 from pushlab.config import CONTROL_HZ
 from pushlab.recorder import layout as L

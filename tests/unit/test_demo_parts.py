@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from pushlab.demo.collect import EpisodeCollector
 from pushlab.demo.scenario import CROUCH_GAIT, scenario
 from pushlab.demo.table import render

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+
 from pushlab.cli import build_parser
 from pushlab.health import build_parser as health_parser
 

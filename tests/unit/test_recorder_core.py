@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from pushlab import keys
 from pushlab.robot import JOINT_NAMES
 

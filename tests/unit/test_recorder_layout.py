@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+
 from pushlab.recorder import layout as L
 from pushlab.recorder.model import _rotate, from_reply, parse_mjcf, quat_z_to, shipped
 from pushlab.robot import BALL_BODY, CLASSIFIED_JOINTS, JOINT_NAMES, model_xml_path

@@ -75,8 +75,25 @@ def _demo(args: argparse.Namespace) -> int:
     for name, note in result["notes"].items():
         print(f"note: {name}: {note}")
     if result["recordings"]:
+        rerun = _rerun_command()
         print(f"recordings ({len(result['recordings'])}) in {opts.out}/; open one with `rerun FILE`, e.g.")
-        print(f"  .venv/bin/rerun {result['recordings'][0]}")
-        print(f"or all of them: .venv/bin/rerun {opts.out}/*.rrd")
+        print(f"  {rerun} {result['recordings'][0]}")
+        print(f"or all of them: {rerun} {opts.out}/*.rrd")
     print(f"done in {result['wall_s']:.0f} s; every process stopped (exit codes {result['exit_codes']})")
     return 0
+
+
+def _rerun_command() -> str:
+    """``rerun`` if it is on PATH, else the viewer beside this Python (e.g. ``.venv/bin/rerun``)."""
+    import os
+    import shutil
+    import sys
+    from pathlib import Path
+
+    if shutil.which("rerun"):
+        return "rerun"
+    exe = Path(sys.executable).with_name("rerun")
+    try:
+        return os.path.relpath(exe)
+    except ValueError:
+        return str(exe)

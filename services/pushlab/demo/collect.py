@@ -12,6 +12,7 @@ import math
 from typing import Any
 
 import numpy as np
+
 from pushlab.messages import DecodeError, decode_command, decode_state, loads
 
 NAN2 = [math.nan, math.nan]

@@ -138,6 +138,7 @@ def _outcome(res: EpisodeResult, col: EpisodeCollector) -> dict:
 
 def run_demo(opts: DemoOptions, progress) -> dict[str, Any]:
     import zenoh
+
     from pushlab.recorder.predictions import encode_prediction, prediction_key
     from pushlab.sim.local import wait_for_tokens
     from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import rerun.blueprint as rrb
+
 from pushlab.recorder import layout as L
 
 TOP_EYE_HEIGHT_M = 2.5

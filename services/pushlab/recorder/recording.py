@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
+
 from pushlab.recorder import layout as L
 from pushlab.recorder.blueprint import blueprint
 from pushlab.recorder.model import RobotModel

@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import zenoh
+
 from pushlab import keys
 from pushlab.messages import loads
 from pushlab.recorder import model as robot_model
