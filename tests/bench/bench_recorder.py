@@ -41,12 +41,12 @@ def _cpu_s(pid: int) -> float:
 def _round(session, inbox, stack, episodes, phases: dict | None = None) -> tuple[float, float, list]:
     """Run the episodes; wall and sim seconds, (episode id, sim time) each; the sim's per-tick
     phase times (``tick_us``, weighted by ticks) are summed into ``phases``."""
-    from pushlab.demo.run import _episode
+    from pushlab.demo.run import play_episode
 
     wall = sim = 0.0
     done = []
     for ep in episodes:
-        col, summary, w = _episode(session, inbox, stack, ep, 120.0)
+        col, summary, w = play_episode(session, inbox, stack, ep, 120.0)
         wall += w
         sim += float(summary["sim_time_s"])
         done.append((summary["episode_id"], summary["sim_time_s"]))

@@ -88,7 +88,7 @@ def _control(session, verb: str, body: dict) -> dict:
     return json.loads(r.ok.payload.to_bytes())
 
 
-def _episode(session, inbox, stack: DemoStack, ep: DemoEpisode,
+def play_episode(session, inbox, stack: DemoStack, ep: DemoEpisode,
              timeout_s: float) -> tuple[EpisodeCollector, dict, float]:
     """Start ``ep`` on the sim and collect its streams until its summary arrives."""
     t0 = time.perf_counter()
@@ -176,7 +176,7 @@ def run_demo(opts: DemoOptions, progress) -> dict[str, Any]:
             wait_for_tokens(session, [keys.sim_live_key(ROBOT)], [keys.controller_live_selector()])
             progress(f"services up; running {len(episodes)} episodes (lockstep)")
             for i, ep in enumerate(episodes, 1):
-                col, summary, wall = _episode(session, inbox, stack, ep, opts.episode_timeout_s)
+                col, summary, wall = play_episode(session, inbox, stack, ep, opts.episode_timeout_s)
                 res = EpisodeResult(ep.name, ep.gait, ep.level, col.episode or "", len(col.ticks()), wall, summary)
                 _outcome(res, col)
                 if use_classifier:
