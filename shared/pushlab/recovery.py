@@ -80,7 +80,8 @@ class HipStrategy:
     """
 
     kp_min: float = 150.0
-    kp_step: float = 8.0
+    kp_step: float = 8.0  # additive and multiplicative stiffness steps per tick (about 0.15 s to the top)
+    kp_growth: float = 1.12
     kp_max: float = 5000.0
     t_start: float = math.nan
     t1: float = 0.0
@@ -114,7 +115,7 @@ class HipStrategy:
             return self.kp_min
         inside = bool(np.all(np.abs(hip_angle_dev) <= limit))
         if inside and self.kp <= self.kp_max:
-            self.kp += self.kp_step * (1.0 + self.kp / 200.0)
+            self.kp = self.kp * self.kp_growth + self.kp_step
             return min(self.kp, self.kp_max)
         self.active = False  # reset target and stiffness to the gait's
         return None

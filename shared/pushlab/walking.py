@@ -402,7 +402,7 @@ class WalkingController:
         if "hip" in self.allowed:
             tau, t1 = hip_plan(self.omega, err - ANKLE_USE * reach, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
             self.hip.start(t, direction, tau, t1)
-            self._hip_capture = np.asarray(state.q).copy()
+            self._hip_capture = None  # taken on the next tick, against that tick's gait targets
             self._set_strategy("hip", t)
 
     def _hip_torque_limit(self, state: RobotState) -> float:
@@ -419,14 +419,17 @@ class WalkingController:
         k_hip = self.hip.stiffness(t, devs)
         if k_hip is None:
             return
+        if self._hip_capture is None:  # the hips' deviation from the gait's targets at the push
+            self._hip_capture = q - q_des
         progress = (k_hip - self.hip.kp_min) / (self.hip.kp_max - self.hip.kp_min)
         for leg in legs:
             s0 = LEG_SLICE[leg].start
             for j, axis in ((HIP_ROLL, 0), (HIP_PITCH, 1)):
                 tau_ff[s0 + j] -= torque[axis] / len(legs)
                 kp[s0 + j] = min(kp[s0 + j], k_hip)
-                if self._hip_capture is not None:  # target: the angle at the push, back to the gait's
-                    q_des[s0 + j] += (1.0 - progress) * (self._hip_capture[s0 + j] - q_des[s0 + j])
+                # Algorithm 1's target, "the current hip angle": the gait's target plus the hip's
+                # deviation at the push, fading out as the stiffness rises back
+                q_des[s0 + j] += (1.0 - progress) * self._hip_capture[s0 + j]
 
     def _capture_step(self, t: float, state: RobotState, xi_err: np.ndarray) -> None:
         """Move the next footstep by the capture-point error (grown to touch-down) and re-plan.
