@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from pushlab.capturability import (
     MAX_STEP_LATERAL_M,
     MAX_STEP_LENGTH_M,
