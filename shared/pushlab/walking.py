@@ -67,13 +67,15 @@ class WalkingOptions:
     #: strategy set: none | ankle | ankle+hip | ankle+hip+step
     strategies: str = "ankle+hip+step"
     resync: bool = True
-    recovery_ik: bool = True
+    recovery_ik: bool = False
     soft_ankle_kp: float = 200.0
     #: ankle strategy gain: rad of ankle bias per metre of capture-point error (negative: the
     #: ankles yield to the push, so the servos do not drive the CoP onto the toe and tip the sole)
     ankle_cp_gain: float = 0.0
     #: after a capture step: stand this long (s) before walking on (0: walk on at once)
     pause_after_step: float = 0.5
+    #: capture-point excursion (m) beyond what ankles and hip absorb before a step is taken
+    step_margin: float = 0.0
     #: a recovery swing that touches the floor early lands there and then
     early_touchdown: bool = True
     gains: StabilizerGains = field(default_factory=StabilizerGains)
@@ -397,7 +399,7 @@ class WalkingController:
         hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
         if err <= ANKLE_USE * reach or self.allowed == {"ankle"}:
             return
-        if "step" in self.allowed and err > ANKLE_USE * reach + hip_extra:
+        if "step" in self.allowed and err > ANKLE_USE * reach + hip_extra + self.opt.step_margin:
             self._capture_step(t, state, xi_err)
             return
         if "hip" in self.allowed:
