@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
 from pushlab.config import GAIT_NAMES, GAITS
 from pushlab.robot import CLASSIFIED_JOINTS
 from pushlab.support import REGIONS

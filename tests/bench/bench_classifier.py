@@ -145,6 +145,7 @@ def _wait_ready(port: int, proc: subprocess.Popen, timeout: float = 60.0) -> Non
 
 def _zenoh_rtt(zport: int, body: bytes, n: int = 300) -> dict:
     import zenoh
+
     from pushlab.zenoh_config import ZenohOptions, build_config, loopback_endpoint
 
     conf = build_config(ZenohOptions(mode="peer", connect=[loopback_endpoint(zport)]))

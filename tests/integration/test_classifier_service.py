@@ -13,6 +13,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
+
 from pushlab.classifier.client import ClassifierError, query
 from pushlab.dataset.generate import generate
 from pushlab.dataset.schema import LABEL_COLUMNS, row_to_jsonable
@@ -197,6 +198,7 @@ def gait_ready(server, data):
 
 def test_zenoh_queryable_answers_like_rest(server, data, gait_ready):
     import zenoh
+
     from pushlab.zenoh_config import ZenohOptions, build_config
 
     rows = read_rows(data / "gait_test")[:3]

@@ -10,6 +10,7 @@ import sys
 
 import numpy as np
 import pytest
+
 from pushlab.dataset.generate import generate
 from pushlab.dataset.store import read_manifest, read_rows
 from pushlab.features import SENSED_FLOAT_COLUMNS

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+
 from pushlab.classifier.classify import RequestError, classify
 from pushlab.classifier.mapping import confusion, hungarian_map
 from pushlab.classifier.model import Model

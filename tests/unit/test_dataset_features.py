@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from pushlab import features as F
 from pushlab.dataset import store
 from pushlab.dataset.conditions import draw_trials

@@ -21,12 +21,13 @@ from typing import Any, Literal
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, Response
+from pydantic import BaseModel
+
 from pushlab.classifier.classify import RequestError, classify
 from pushlab.classifier.limits import DEFAULT_MAX_BODY, BodyLimit
 from pushlab.classifier.registry import ModelNotFound, ModelRegistry
 from pushlab.classifier.store import ModelStore
 from pushlab.features import TASKS
-from pydantic import BaseModel
 
 #: Requests with more episodes than this compute features off the event loop.
 INLINE_EPISODES = 1

@@ -11,6 +11,7 @@ import math
 from typing import Any
 
 import numpy as np
+
 from pushlab import features as F
 from pushlab.classifier.registry import ModelNotFound, ModelRegistry, NoModel
 

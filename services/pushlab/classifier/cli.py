@@ -98,6 +98,7 @@ def _train(args) -> int:
 
 def _serve(args) -> int:
     import uvicorn
+
     from pushlab.classifier.api import Settings, create_app
 
     conf = None

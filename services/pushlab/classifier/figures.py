@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
 from pushlab.classifier.model import Model
 
 APP_ID = "pushlab_classifier"

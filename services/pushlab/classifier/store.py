@@ -13,6 +13,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
 from pushlab.classifier.model import Model
 
 MODEL_JSON = "model.json"

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from pushlab import features as F
 from pushlab.classifier.mapping import hungarian_map, scores
 from pushlab.classifier.model import Model

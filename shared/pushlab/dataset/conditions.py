@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
 from pushlab.config import GAIT_NAMES, PUSH_LEVEL_NAMES
 
 KINDS: tuple[str, ...] = ("gait", "push")

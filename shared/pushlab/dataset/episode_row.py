@@ -6,6 +6,7 @@ from collections import Counter
 from typing import Any
 
 import numpy as np
+
 from pushlab.config import GAITS, PUSH_LEVELS
 from pushlab.dataset.conditions import Trial
 from pushlab.dataset.labels import region_label

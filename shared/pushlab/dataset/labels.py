@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+
 from pushlab.features import REGION_WINDOW_S
 from pushlab.support import REGIONS
 

@@ -10,6 +10,7 @@ import json
 from typing import Any
 
 import numpy as np
+
 from pushlab.robot import CLASSIFIED_JOINTS, joint_index
 
 SCHEMA_VERSION = 1

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+
 from pushlab.dataset.schema import (
     FLOAT_TICK_COLUMNS,
     LABEL_COLUMNS,
