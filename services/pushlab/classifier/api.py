@@ -7,7 +7,6 @@ Zenoh options are given, serves the same requests on ``pushlab/classifier/<task>
 from __future__ import annotations
 
 import asyncio
-import json
 import time
 import uuid
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -23,6 +22,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel
 
+from pushlab.classifier import codec
 from pushlab.classifier.classify import RequestError, classify
 from pushlab.classifier.limits import DEFAULT_MAX_BODY, BodyLimit
 from pushlab.classifier.registry import ModelNotFound, ModelRegistry
@@ -123,7 +123,7 @@ class _Jobs:
 
 
 def _json(obj: Any, status: int = 200) -> Response:
-    return Response(json.dumps(obj), status_code=status, media_type="application/json")
+    return Response(codec.dumps(obj), status_code=status, media_type="application/json")
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -157,7 +157,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         status = "200"
         try:
             try:
-                body = json.loads(await request.body())
+                body = codec.loads(await request.body())
             except (ValueError, UnicodeDecodeError):
                 raise RequestError(422, "the body is not valid JSON") from None
             eps = body.get("episodes") if isinstance(body, dict) else None
@@ -178,7 +178,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def ping(request: Request) -> Response:
         """Baseline for benchmarks: reads and parses the same body as classify, does nothing."""
         try:
-            json.loads(await request.body())
+            codec.loads(await request.body())
         except (ValueError, UnicodeDecodeError):
             return _json({"detail": "the body is not valid JSON"}, 422)
         return _json({"ok": True})

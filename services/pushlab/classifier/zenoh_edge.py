@@ -6,6 +6,7 @@ import json
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from pushlab.classifier import codec
 from pushlab.classifier.classify import SCHEMA, RequestError, classify
 from pushlab.classifier.registry import ModelRegistry
 from pushlab.features import TASKS
@@ -21,12 +22,12 @@ def _handler(task: str, registry: ModelRegistry, max_body: int):
             if len(raw) > max_body:
                 raise RequestError(413, f"request larger than {max_body} bytes")
             try:
-                body = json.loads(raw)
+                body = codec.loads(raw)
             except (ValueError, UnicodeDecodeError):
                 raise RequestError(422, "the payload is not valid JSON") from None
             if isinstance(body, dict) and body.setdefault("task", task) != task:
                 raise RequestError(422, f"task {body['task']!r} posted to the {task} queryable")
-            out = json.dumps(classify(body, registry))
+            out = codec.dumps(classify(body, registry))
             query.reply(query.key_expr, out, encoding=zenoh.Encoding.APPLICATION_JSON)
         except RequestError as exc:
             query.reply_err(json.dumps({"schema": SCHEMA, "status": exc.status, "detail": exc.detail}))
