@@ -162,6 +162,7 @@ def _zenoh_rtt(zport: int, body: bytes, n: int = 300) -> dict:
 
 def _episode_split(models: Path, row: dict, n: int = 30) -> tuple[dict, bytes, object]:
     from pushlab import features as F
+    from pushlab.classifier import codec
     from pushlab.classifier.registry import ModelRegistry
     from pushlab.classifier.store import ModelStore
     from pushlab.dataset.schema import row_to_jsonable
@@ -173,7 +174,7 @@ def _episode_split(models: Path, row: dict, n: int = 30) -> tuple[dict, bytes, o
     parse, feat, pred = [], [], []
     for _ in range(n):
         t0 = time.perf_counter()
-        body = json.loads(raw)
+        body = codec.loads(raw)  # what the service parses with
         t1 = time.perf_counter()
         x = F.episode_features("gait", body["episodes"][0])
         t2 = time.perf_counter()
