@@ -170,6 +170,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except RequestError as exc:
             status = str(exc.status)
             return _json({"detail": exc.detail}, exc.status)
+        except Exception:
+            status = "500"
+            raise
         finally:
             metrics.request(status).inc()
             metrics.latency.observe(time.perf_counter() - t0)
