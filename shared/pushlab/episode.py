@@ -13,6 +13,7 @@ import time
 from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
+
 from pushlab.config import CONTROL_HZ, GAITS, PHYSICS_HZ, PUSH_LEVELS
 from pushlab.recovery import STRATEGY_RANK
 from pushlab.state import JointCommand, RobotState
@@ -226,38 +227,113 @@ class EpisodeResult:
         return self.summary_dict
 
 
+class EpisodePlant:
+    """The plant's side of an episode: world and logger, stepped by commands.
+
+    The one place that fixes the order of world operations and log rows (measure and log the
+    first state; then per command: step, measure, log; end on a fall or a finished plan), shared
+    by the in-process ``Episode`` and the sim worker, so both give the same ``trajectory_sha256``.
+    A state's row is logged lazily (``flush``): the sim worker sends the state first and logs it
+    while the controller computes.
+    """
+
+    def __init__(self, cfg: EpisodeConfig, controller: WalkingController | None = None):
+        self.cfg = cfg
+        self.world, self.state = make_world(cfg, controller)
+        self.logger = EpisodeLogger(cfg)
+        self.dt = 1.0 / cfg.control_hz
+        self.stand_q = list(self.state.q)
+        self._pending: JointCommand | None = None  # the command that produced self.state
+        self._meas: ZmpMeasurement | None = None
+        self._logged = False
+        self.fell = False
+        self.done = False
+        self.wall_start: float | None = None
+        self.flush()
+
+    def measurement(self) -> ZmpMeasurement:
+        """``World.measure()`` of the current state (taken once per state)."""
+        if self._meas is None:
+            self._meas = self.world.measure()
+        return self._meas
+
+    def flush(self) -> None:
+        """Log the current state's row (state, the command that produced it, measurement)."""
+        if not self._logged:
+            self.logger.record(self.state, self._pending, self.measurement())
+            self._logged = True
+
+    def step(self, cmd: JointCommand) -> RobotState:
+        """One control period under ``cmd``; ends the episode on a fall or when ``cmd.done``."""
+        if self.wall_start is None:
+            self.wall_start = time.perf_counter()
+        self.flush()
+        self.state = self.world.step(cmd)
+        self._pending, self._meas, self._logged = cmd, None, False
+        if self.world.fallen:
+            self.fell = True
+        elif cmd.done:
+            self.done = True
+        if self.finished():
+            self.flush()
+        return self.state
+
+    def finished(self) -> bool:
+        return self.fell or self.done
+
+    def summary(self, extra: dict | None = None) -> dict:
+        self.flush()
+        wall = 0.0 if self.wall_start is None else time.perf_counter() - self.wall_start
+        return self.logger.summary(self.world.pushes, self.fell, wall, extra)
+
+    def body_poses(self) -> dict:
+        return {name: {"pos": list(p), "quat": list(q)} for name, (p, q) in self.world.body_poses().items()}
+
+    @property
+    def pushes(self) -> list:
+        return self.world.pushes
+
+
 class Episode:
     """An in-process episode: ``tick()`` runs one control period; ``run()`` runs to the end."""
 
     def __init__(self, cfg: EpisodeConfig):
         self.cfg = cfg
         self.controller = make_controller(cfg)
-        self.world, self.state = make_world(cfg, self.controller)
-        self.logger = EpisodeLogger(cfg)
-        self.logger.record(self.state, None, self.world.measure())
-        self.fell = False
-        self.finished = False
+        self.plant = EpisodePlant(cfg, self.controller)
+
+    @property
+    def world(self) -> World:
+        return self.plant.world
+
+    @property
+    def state(self) -> RobotState:
+        return self.plant.state
+
+    @property
+    def logger(self) -> EpisodeLogger:
+        self.plant.flush()
+        return self.plant.logger
+
+    @property
+    def fell(self) -> bool:
+        return self.plant.fell
+
+    @property
+    def finished(self) -> bool:
+        return self.plant.finished()
 
     def tick(self) -> bool:
         """One control period; False once the episode has ended (plan done or fallen)."""
-        if self.finished:
+        if self.plant.finished():
             return False
-        cmd = self.controller.step(self.state)
-        self.state = self.world.step(cmd)
-        self.logger.record(self.state, cmd, self.world.measure())
-        if self.world.fallen:
-            self.fell = True
-            self.finished = True
-        elif cmd.done:
-            self.finished = True
-        return not self.finished
+        self.plant.step(self.controller.step(self.plant.state))
+        return not self.plant.finished()
 
     def run(self) -> EpisodeResult:
-        t0 = time.perf_counter()
         while self.tick():
             pass
-        wall = time.perf_counter() - t0
-        return EpisodeResult(self.logger.summary(self.world.pushes, self.fell, wall), self.logger.log())
+        return EpisodeResult(self.plant.summary(), self.plant.logger.log())
 
 
 def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
@@ -269,6 +345,7 @@ __all__ = [
     "Episode",
     "EpisodeConfig",
     "EpisodeLogger",
+    "EpisodePlant",
     "EpisodeResult",
     "PushSpec",
     "make_controller",

@@ -21,12 +21,13 @@ from pushlab.episode import Episode, EpisodeConfig, run_episode
 
 def split(cfg: EpisodeConfig) -> dict:
     ep = Episode(cfg)
-    w, c = ep.world, ep.controller
+    w, c, logger, state = ep.world, ep.controller, ep.logger, ep.state
     t_ctl = t_phys = t_meas = 0.0
     n = 0
-    while not ep.finished:
+    finished = False
+    while not finished:
         a = time.perf_counter()
-        cmd = c.step(ep.state)
+        cmd = c.step(state)
         b = time.perf_counter()
         w.apply(cmd)
         w._start_pushes()
@@ -35,11 +36,11 @@ def split(cfg: EpisodeConfig) -> dict:
         mujoco.mj_forward(w.model, w.data)
         w.seq += 1
         d = time.perf_counter()
-        ep.state = w.sense()
-        ep.logger.record(ep.state, cmd, w.measure())
+        state = w.sense()
+        logger.record(state, cmd, w.measure())
         e = time.perf_counter()
         t_ctl, t_phys, t_meas, n = t_ctl + b - a, t_phys + d - b, t_meas + e - d, n + 1
-        ep.finished = w.fallen or cmd.done
+        finished = w.fallen or cmd.done
     total = t_ctl + t_phys + t_meas
     return {
         "ticks": n,
