@@ -35,9 +35,10 @@ STATUS = "status"
 BODIES = "bodies"
 MODEL = "model"
 CONTROL = "control"
+PREDICTION = "prediction"  # classifier answers, published by whoever asked (the recorder logs them)
 
 #: Streams published under ``pushlab/<robot>/``.
-STREAMS: tuple[str, ...] = (STATE, JOINTS, ZMP, PUSH, COMMAND, STRATEGY, EPISODE, STATUS, BODIES)
+STREAMS: tuple[str, ...] = (STATE, JOINTS, ZMP, PUSH, COMMAND, STRATEGY, EPISODE, STATUS, BODIES, PREDICTION)
 #: Verbs of the sim worker's control queryables.
 CONTROL_VERBS: tuple[str, ...] = ("start", "push", "stop", "reset")
 
@@ -113,6 +114,11 @@ def bodies_key(robot: str) -> str:
 
 def model_key(robot: str) -> str:
     return robot_key(robot, MODEL)
+
+
+def prediction_key(robot: str) -> str:
+    """``pushlab/<robot>/prediction`` (``*`` for every robot)."""
+    return robot_key(robot, PREDICTION)
 
 
 def control_key(robot: str, verb: str) -> str:

@@ -21,10 +21,11 @@ from dataclasses import fields as dataclass_fields
 from typing import Any, Literal
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
 from pushlab.config import CONTROL_HZ, GAIT_NAMES, PHYSICS_HZ, PUSH_LEVEL_NAMES
 from pushlab.robot import JOINT_NAMES, NUM_JOINTS
 from pushlab.state import JointCommand, RobotState
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 try:  # optional fast codec; the standard library gives the same messages
     import orjson as _orjson
@@ -38,7 +39,7 @@ VERSION = 1
 ENCODING = "application/json"
 KINDS: tuple[str, ...] = (
     "state", "command", "joints", "zmp", "push", "strategy", "episode", "status", "bodies",
-    "model", "reply",
+    "model", "reply", "prediction",
 )
 SCHEMAS: dict[str, str] = {k: f"pushlab.{k}/{VERSION}" for k in KINDS}
 CLOCKS: tuple[str, ...] = ("lockstep", "realtime")

@@ -66,9 +66,18 @@ def test_algorithm1_stiffness_ramps_up_then_resets():
     hip = HipStrategy()
     hip.start(0.0, np.array([1.0, 0.0]), torque=100.0, t1=0.05)
     assert hip.stiffness(0.02, np.zeros(1)) == hip.kp_min  # during the bang-bang: minimum stiffness
-    ks = [hip.stiffness(0.1 + 0.005 * i, np.zeros(1)) for i in range(40)]
+    ks = []
+    for i in range(200):
+        k = hip.stiffness(0.1 + 0.005 * i, np.zeros(1))
+        if k is None:
+            break
+        ks.append(k)
+    assert 5 < len(ks) < 200  # it ramps, then hands back to the gait's stiffness at the maximum
     assert all(b > a for a, b in zip(ks, ks[1:], strict=False))
-    assert hip.stiffness(0.4, np.array([2.0])) is None  # hip angle out of range: reset to the gait's
+    assert ks[-1] == hip.kp_max and not hip.active
+    hip.start(1.0, np.array([1.0, 0.0]), torque=100.0, t1=0.05)
+    assert hip.stiffness(1.2, np.zeros(1)) > hip.kp_min
+    assert hip.stiffness(1.21, np.array([2.0])) is None  # hip angle out of range: reset to the gait's
     assert not hip.active
 
 

@@ -19,22 +19,19 @@ def streamed():
 
     cfg = EpisodeConfig(gait="normal", steps=2, pushes=[PushSpec("low", 1.6)])
     ep = Episode(cfg)
+    plant = ep.plant
     col = EpisodeCollector("e1")
-    meas = ep.world.measure()
     while True:
-        st = ep.state
-        col.add_zmp(encode("zmp", {"episode": "e1", **zmp_body(st.seq, st.t, meas.to_dict())}, "w"))
-        if ep.finished:
+        st = plant.state
+        col.add_zmp(encode("zmp", {"episode": "e1", **zmp_body(st.seq, st.t, plant.measurement().to_dict())}, "w"))
+        if plant.finished():
             break
         col.add_state(encode_state("w", "e1", cfg.to_dict(), st))
         col.add_state(encode_state("w", "e1", cfg.to_dict(), st))  # a lockstep resend
         cmd = ep.controller.step(st)
         col.add_command(encode_command("w", "e1", cmd))
         col.add_command(encode_command("w", "other", cmd))  # another episode's traffic
-        ep.state = ep.world.step(cmd)
-        meas = ep.world.measure()
-        ep.logger.record(ep.state, cmd, meas)
-        ep.finished = ep.world.fallen or cmd.done
+        plant.step(cmd)
     return cfg, ep.logger.log(), col
 
 

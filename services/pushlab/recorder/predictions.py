@@ -7,8 +7,7 @@ script) publishes the answer here to get it into the episode's recording. Payloa
     {"schema": "pushlab.prediction/1", "robot": "walker", "episode": "<id>", "task": "push",
      "label": "medium", "model_id": "...", "truth": "medium" | null, "t": <sim time s> | null}
 
-TODO(issue 4): move ``PREDICTION`` into ``pushlab.keys.STREAMS`` (with ``prediction_key``) and the
-schema into ``pushlab.messages.KINDS``; until then they are defined here, once.
+The key and schema live in ``pushlab.keys`` and ``pushlab.messages``.
 """
 
 from __future__ import annotations
@@ -16,17 +15,11 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from pushlab import keys
+from pushlab.keys import PREDICTION, prediction_key
+from pushlab.messages import SCHEMAS
 
-PREDICTION = "prediction"
-SCHEMA = f"pushlab.{PREDICTION}/1"
-
-
-def prediction_key(robot: str) -> str:
-    """``pushlab/<robot>/prediction`` (``*`` for every robot)."""
-    if robot != "*":
-        keys.check_robot_id(robot)
-    return f"{keys.PREFIX}/{robot}/{PREDICTION}"
+SCHEMA = SCHEMAS[PREDICTION]
+__all__ = ["PREDICTION", "SCHEMA", "encode_prediction", "prediction_key"]
 
 
 def encode_prediction(robot: str, episode: str, task: str, label: str, model_id: str | None = None,

@@ -19,37 +19,32 @@ def episode_events(cfg, robot: str = "walker", episode: str = "replay0000001",
     from pushlab.episode import Episode
 
     ep = Episode(cfg)
+    plant = ep.plant  # the core's tick order: measure and log each state once, step per command
     every = max(1, round(cfg.control_hz / bodies_hz)) if bodies_hz > 0 else 0
     cmd = None
     strategy = None
     pushes_sent = 0
-    meas_obj = ep.world.measure()
     while True:
-        st = ep.state
-        meas = meas_obj.to_dict()
+        st = plant.state
+        meas = plant.measurement().to_dict()
         yield keys.joints_key(robot), encode("joints", {"episode": episode, **joints_body(st, cmd)}, robot)
         yield keys.zmp_key(robot), encode("zmp", {"episode": episode, **zmp_body(st.seq, st.t, meas)}, robot)
         if every and st.seq % every == 0:
-            poses = {n: {"pos": list(p), "quat": list(q)} for n, (p, q) in ep.world.body_poses().items()}
+            poses = {n: {"pos": list(p), "quat": list(q)} for n, (p, q) in plant.world.body_poses().items()}
             yield keys.bodies_key(robot), encode("bodies", {"episode": episode, "seq": st.seq, "t": st.t,
                                                             "bodies": poses}, robot)
-        if ep.finished:
+        if plant.finished():
             break
         cmd = ep.controller.step(st)
         if cmd.strategy != strategy:
             body = {"episode": episode, "seq": st.seq, "t": st.t, "strategy": cmd.strategy, "previous": strategy}
             yield keys.strategy_key(robot), encode("strategy", body, robot)
             strategy = cmd.strategy
-        ep.state = ep.world.step(cmd)
-        meas_obj = ep.world.measure()
-        ep.logger.record(ep.state, cmd, meas_obj)
-        if ep.world.fallen:
-            ep.fell = ep.finished = True
-        elif cmd.done:
-            ep.finished = True
-        for p in ep.world.pushes[pushes_sent:]:
-            yield keys.push_key(robot), encode("push", {"episode": episode, "seq": ep.state.seq, **p.to_dict()}, robot)
+        plant.step(cmd)
+        for p in plant.pushes[pushes_sent:]:
+            body = {"episode": episode, "seq": plant.state.seq, **p.to_dict()}
+            yield keys.push_key(robot), encode("push", body, robot)
             pushes_sent += 1
-    extra = {"episode_id": episode, "end_reason": "fell" if ep.fell else "done"}
-    summary = ep.logger.summary(ep.world.pushes, ep.fell, 0.0, extra)
+    extra = {"episode_id": episode, "end_reason": "fell" if plant.fell else "done"}
+    summary = plant.summary(extra)
     yield keys.episode_key(robot), encode("episode", summary, robot)
