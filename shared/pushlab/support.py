@@ -107,9 +107,15 @@ def classify_region(
     soles: Sequence[Sole],
     safe_polygon: Sequence[Point] | None,
     band: float = COG_PATH_BAND_M,
+    safe_margin: float | None = None,
 ) -> str:
-    """The Fig. 1 region of a measured ZMP (see the module docstring)."""
-    if zmp is None or safe_polygon is None or signed_distance(safe_polygon, zmp) < 0.0:
+    """The Fig. 1 region of a measured ZMP (see the module docstring); ``safe_margin``, the ZMP's
+    distance inside ``safe_polygon``, is computed when not given."""
+    if zmp is None or safe_polygon is None:
+        return "outside"
+    if safe_margin is None:
+        safe_margin = signed_distance(safe_polygon, zmp)
+    if safe_margin < 0.0:
         return "outside"
     if len(soles) == 1:
         return "single_support_safe"

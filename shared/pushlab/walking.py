@@ -45,6 +45,7 @@ HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 1, 2, 4, 5  # offsets inside a le
 KP_LEG = np.array([1500.0, 5000.0, 5000.0, 5000.0, 3000.0, 2500.0])
 KD_LEG = np.array([15.0, 40.0, 40.0, 40.0, 25.0, 20.0])
 PREVIEW_HORIZON_S = 1.6
+EYE3 = np.eye(3)
 RECOVERY_WINDOW_S = 2.0  # after a push: COM-offset learning paused, strategy reported
 RECOVERY_DS_S = 0.15  # double support after a recovery step
 RECOVERY_SWING_HEIGHT_M = 0.04
@@ -203,14 +204,14 @@ class WalkingController:
         """Joint angles for level soles at the given centres below an upright trunk at ``base``."""
         q = np.empty(robot.NUM_JOINTS)
         for leg, sole in (("left", left_sole), ("right", right_sole)):
-            q[LEG_SLICE[leg]] = self._leg_ik(leg, base, np.eye(3), sole)
+            q[LEG_SLICE[leg]] = self._leg_ik(leg, base, EYE3, sole)
         return q
 
     def _leg_ik(self, leg: str, base: np.ndarray, trunk_rot: np.ndarray, sole: np.ndarray) -> np.ndarray:
         side = 1.0 if leg == "left" else -1.0
         hip = base + trunk_rot @ np.array([0.0, side * self.geo.hip_offset_y, 0.0])
         ankle = sole - self.sole_offset
-        return leg_ik(hip, trunk_rot, ankle, np.eye(3), self.geo.thigh, self.geo.shank, clamp=True)
+        return leg_ik(hip, trunk_rot, ankle, EYE3, self.geo.thigh, self.geo.shank, clamp=True)
 
     def _left_share(self, support: str, zmp_ref: np.ndarray) -> float:
         """Fraction of the weight on the left sole: from the ZMP reference between the soles."""

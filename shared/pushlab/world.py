@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 
 import mujoco
 import numpy as np
+
 from pushlab import robot
 from pushlab.config import (
     BALL_MASS_KG,
@@ -117,12 +118,14 @@ class World:
         self._active: dict | None = None
         self._zmp_ref = [0.0, 0.0]
         self._rng = np.random.default_rng(0)
+        self._gains: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- lifecycle -----------------------------------------------------------------------------
     def reset(self, initial, seed: int = 0) -> RobotState:
         """Place the robot in ``initial`` (an InitialPose) at rest; returns the first state."""
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
+        self._gains = None
         d.qpos[0:3] = initial.base_pos
         d.qpos[3:7] = initial.base_quat
         d.qpos[self.qadr] = initial.q
@@ -150,9 +153,11 @@ class World:
         m, d = self.model, self.data
         kp = np.asarray(cmd.kp, dtype=float)
         kd = np.asarray(cmd.kd, dtype=float)
-        m.actuator_gainprm[self.servo, 0] = kp
-        m.actuator_biasprm[self.servo, 1] = -kp
-        m.actuator_biasprm[self.servo, 2] = -kd
+        if self._gains is None or not (np.array_equal(kp, self._gains[0]) and np.array_equal(kd, self._gains[1])):
+            m.actuator_gainprm[self.servo, 0] = kp  # servo gains change rarely: write them only then
+            m.actuator_biasprm[self.servo, 1] = -kp
+            m.actuator_biasprm[self.servo, 2] = -kd
+            self._gains = (kp, kd)
         d.act[self.servo_act] = cmd.q_des  # set point now; it integrates qd_des until the next tick
         d.ctrl[self.servo] = cmd.qd_des
         d.ctrl[self.ff] = np.asarray(cmd.tau_ff) + kd * np.asarray(cmd.qd_des)
@@ -361,7 +366,7 @@ class World:
             zmp_ref=list(self._zmp_ref),
             support_polygon=[] if poly is None else [list(p) for p in poly],
             safe_polygon=[] if safe is None else [list(p) for p in safe],
-            region=classify_region(zmp, soles, safe) if has and safe_margin >= 0.0 else "outside",
+            region=classify_region(zmp, soles, safe, safe_margin=safe_margin) if has else "outside",
             margin=signed_distance(poly, zmp) if has else None,
             safe_margin=safe_margin,
             capture_point=list(cp),
