@@ -14,6 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+
 from pushlab import robot
 from pushlab.capturability import bounds
 from pushlab.config import GAITS

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from pushlab.config import Gait
 
 SETTLE_S = 0.3  # standing still before the first weight shift

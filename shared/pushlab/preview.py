@@ -11,8 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pushlab.config import GRAVITY
 from scipy.linalg import solve_discrete_are
+
+from pushlab.config import GRAVITY
 
 
 @dataclass(frozen=True)
