@@ -52,6 +52,7 @@ def _machine() -> dict:
 
 def _session(endpoint: str):
     import zenoh
+
     from pushlab.zenoh_config import ZenohOptions, build_config
 
     return zenoh.open(build_config(ZenohOptions(connect=[endpoint])))

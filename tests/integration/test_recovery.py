@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+
 from pushlab.config import GAIT_NAMES
 from pushlab.episode import Episode, EpisodeConfig, run_episode
 from pushlab.world import PushSpec

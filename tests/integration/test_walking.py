@@ -7,6 +7,7 @@ import sys
 import mujoco
 import numpy as np
 import pytest
+
 from pushlab.config import BALL_MASS_KG, GAIT_NAMES
 from pushlab.episode import Episode, EpisodeConfig, run_episode
 from pushlab.world import PushSpec

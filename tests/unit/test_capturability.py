@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from pushlab.capturability import (
     MAX_STEP_LATERAL_M,
     MAX_STEP_LENGTH_M,

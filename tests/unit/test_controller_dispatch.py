@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from pushlab import messages as m
 from pushlab.controller.dispatch import CORES_PER_ROBOT, Dispatcher
 from pushlab.controller.frames import shift_state, unshift_command

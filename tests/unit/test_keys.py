@@ -1,6 +1,7 @@
 """Key expressions: one module, robot ids as single chunks, parsers invert builders."""
 
 import pytest
+
 from pushlab import keys
 
 

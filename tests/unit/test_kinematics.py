@@ -3,6 +3,7 @@
 import mujoco
 import numpy as np
 import pytest
+
 from pushlab import robot
 from pushlab.kinematics import UnreachableError, leg_fk, leg_ik, rot_x, rot_y, rot_z
 

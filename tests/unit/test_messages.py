@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+
 from pushlab import messages as m
 from pushlab.robot import NUM_JOINTS
 from pushlab.state import JointCommand, RobotState

@@ -1,6 +1,7 @@
 """ZMP preview control: the table-cart ZMP follows a stepped reference and settles on it."""
 
 import numpy as np
+
 from pushlab.preview import PreviewController, preview_gains
 
 

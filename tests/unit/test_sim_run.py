@@ -3,6 +3,7 @@
 from dataclasses import dataclass, field
 
 import pytest
+
 from pushlab.sim.run import HOLD_RAMP_S, Run
 from pushlab.state import JointCommand, RobotState
 

@@ -4,6 +4,7 @@ import argparse
 import json
 
 import pytest
+
 from pushlab.zenoh_config import (
     ZenohOptions,
     add_zenoh_args,

@@ -9,6 +9,7 @@ import time
 import uuid
 
 import zenoh
+
 from pushlab import keys
 from pushlab.controller.dispatch import Dispatcher, Factory, default_factory
 from pushlab.messages import ENCODING, encode

@@ -7,6 +7,7 @@ import logging
 import threading
 
 import zenoh
+
 from pushlab import keys
 from pushlab.zenoh_config import ZenohOptions, build_config
 

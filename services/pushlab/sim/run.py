@@ -22,6 +22,7 @@ import uuid
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+
 from pushlab.robot import NUM_JOINTS
 from pushlab.sim.plant import Plant
 from pushlab.state import JointCommand, RobotState

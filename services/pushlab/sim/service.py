@@ -17,6 +17,7 @@ import time
 from typing import Any
 
 import zenoh
+
 from pushlab import keys
 from pushlab.messages import (
     ENCODING,
