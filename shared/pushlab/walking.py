@@ -77,6 +77,9 @@ class WalkingOptions:
     pause_after_step: float = 0.5
     #: capture-point excursion (m) beyond what ankles and hip absorb before a step is taken
     step_margin: float = 0.0
+    #: with the hip allowed, a step comes only if the capture point still runs away this long (s)
+    #: after the hip strategy started (0: step at once)
+    step_recheck_s: float = 0.05
     #: a recovery swing that touches the floor early lands there and then
     early_touchdown: bool = True
     gains: StabilizerGains = field(default_factory=StabilizerGains)
@@ -180,6 +183,7 @@ class WalkingController:
         self._hip_capture: np.ndarray | None = None
         self._check_after_landing = False
         self._soft_ankle_until = -math.inf
+        self._step_check_at: float | None = None
 
     # -- setup ---------------------------------------------------------------------------------
     def _stand_pose(self):
@@ -357,6 +361,11 @@ class WalkingController:
             if jump < 0.5 * self.detector.accel_threshold or t - self._pending_since >= DECIDE_AFTER_S:
                 self._pending_since = None
                 self._decide(t, state, xi, xi_err)
+        elif self._step_check_at is not None and t >= self._step_check_at:
+            self._step_check_at = None
+            err = float(np.hypot(*xi_err))
+            if err > 1e-6 and err > ANKLE_USE * self._ankle_reach(xi_err / err):
+                self._capture_step(t, state, xi_err)
         elif self._check_after_landing:
             # a capture step has landed: one more if the capture point is not over the new support
             self._check_after_landing = False
@@ -401,8 +410,10 @@ class WalkingController:
         if err <= ANKLE_USE * reach or self.allowed == {"ankle"}:
             return
         if "step" in self.allowed and err > ANKLE_USE * reach + hip_extra + self.opt.step_margin:
-            self._capture_step(t, state, xi_err)
-            return
+            if "hip" not in self.allowed or self.opt.step_recheck_s <= 0.0:
+                self._capture_step(t, state, xi_err)
+                return
+            self._step_check_at = t + self.opt.step_recheck_s  # escalate only if the hip falls short
         if "hip" in self.allowed:
             tau, t1 = hip_plan(self.omega, err - ANKLE_USE * reach, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
             self.hip.start(t, direction, tau, t1)
