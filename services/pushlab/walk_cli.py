@@ -40,6 +40,8 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p = sub.add_parser("walk", help="run one walking episode and print its summary")
     add_episode_arguments(p)
     p.add_argument("--via-zenoh", action="store_true", help="run it through local sim + controller services")
+    p.add_argument("--strategy-from-classifier", metavar="MODELS_DIR", default=None,
+                   help="let the trained push model's predicted level choose the strategy (in-process)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_walk)
     b = sub.add_parser("boundary", help="largest recoverable push per strategy set, next to the analytic bounds")
@@ -49,6 +51,13 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     b.add_argument("--workers", type=int, default=2)
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=_boundary)
+    c = sub.add_parser("compare-strategy-choice",
+                       help="recovery with the analytic strategy choice vs the classifier's predicted level")
+    c.add_argument("--models", required=True, metavar="DIR")
+    c.add_argument("--gait", choices=GAIT_NAMES, default="normal")
+    c.add_argument("--steps", type=int, default=12)
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=_compare_choice)
 
 
 def config_from_args(args: argparse.Namespace):
@@ -72,13 +81,25 @@ def _walk(args: argparse.Namespace) -> int:
         print(f"pushlab walk: {exc}", file=sys.stderr)
         return 2
     if args.via_zenoh:
+        if args.strategy_from_classifier:
+            print("pushlab walk: --strategy-from-classifier runs in-process only", file=sys.stderr)
+            return 2
         from pushlab.sim.local import run_via_zenoh
 
         summary = run_via_zenoh(cfg)
     else:
         from pushlab.episode import run_episode
 
-        summary = run_episode(cfg).summary()
+        policy = None
+        if args.strategy_from_classifier:
+            from pushlab.classifier.policy import push_level_policy
+
+            try:
+                policy = push_level_policy(args.strategy_from_classifier)
+            except (ValueError, OSError) as exc:
+                print(f"pushlab walk: {exc}", file=sys.stderr)
+                return 2
+        summary = run_episode(cfg, policy).summary()
     if args.json:
         print(json.dumps(summary))
     else:
@@ -120,4 +141,48 @@ def _boundary(args: argparse.Namespace) -> int:
     print(f"gait {result['gait']}, push at {result['direction_deg']:.0f} deg, {result['phases']} phases (COM dv, m/s)")
     print("analytic (walking, min over phases): " + ", ".join(f"{k} {v:.3f}" for k, v in result["analytic"].items()))
     print("measured (min over phases):          " + ", ".join(f"{k} {v:.3f}" for k, v in result["measured"].items()))
+    return 0
+
+
+COMPARE_TIMES_S = (2.0, 2.2, 2.4, 2.6, 2.8)  # five phases of a step of the default gait
+
+
+def compare_strategy_choice(models: str, gait: str = "normal", steps: int = 12) -> dict:
+    """Recovered pushes (each level at five phases, from behind) with each strategy choice."""
+    from pushlab.classifier.policy import push_level_policy
+    from pushlab.config import PUSH_LEVEL_NAMES
+    from pushlab.episode import Episode, EpisodeConfig
+    from pushlab.world import PushSpec
+
+    policy = push_level_policy(models)
+    out: dict = {"gait": gait, "model_id": policy.model_id, "analytic": {}, "classifier": {}, "predicted": {}}
+    for level in PUSH_LEVEL_NAMES:
+        for name, pol in (("analytic", None), ("classifier", policy)):
+            ok = 0
+            for t in COMPARE_TIMES_S:
+                ep = Episode(EpisodeConfig(gait=gait, steps=steps, pushes=[PushSpec(level, t, 0.0)]), pol)
+                r = ep.run()
+                ok += bool(r.summary()["pushes"][0]["recovered"])
+                if pol is not None:
+                    out["predicted"].setdefault(level, []).extend(lv for _, _, lv in ep.controller.predicted_levels[:1])
+            out[name][level] = ok
+    for name in ("analytic", "classifier"):
+        out[name]["total"] = sum(out[name][lv] for lv in PUSH_LEVEL_NAMES)
+    out["trials_per_level"] = len(COMPARE_TIMES_S)
+    return out
+
+
+def _compare_choice(args: argparse.Namespace) -> int:
+    try:
+        result = compare_strategy_choice(args.models, args.gait, args.steps)
+    except (ValueError, OSError) as exc:
+        print(f"pushlab compare-strategy-choice: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    n = result["trials_per_level"]
+    print(f"recovered pushes of {n} per level ({result['gait']}, model {result['model_id']})")
+    for name in ("analytic", "classifier"):
+        print(f"  {name:10s} " + ", ".join(f"{k} {v}" for k, v in result[name].items()))
     return 0

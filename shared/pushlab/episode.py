@@ -75,14 +75,17 @@ class EpisodeConfig:
         return cls(**d)
 
 
-def make_controller(cfg: EpisodeConfig) -> WalkingController:
-    """The controller core for an episode (the same object the controller service runs)."""
+def make_controller(cfg: EpisodeConfig, push_level_policy=None) -> WalkingController:
+    """The controller core for an episode (the same object the controller service runs).
+
+    ``push_level_policy`` (impact m/s -> push level) lets a classifier choose the strategy.
+    """
     return WalkingController(
         cfg.gait,
         steps=cfg.steps,
         speed=cfg.resolved_speed,
         control_hz=cfg.control_hz,
-        options=WalkingOptions(strategies=cfg.strategies),
+        options=WalkingOptions(strategies=cfg.strategies, push_level_policy=push_level_policy),
     )
 
 
@@ -297,9 +300,9 @@ class EpisodePlant:
 class Episode:
     """An in-process episode: ``tick()`` runs one control period; ``run()`` runs to the end."""
 
-    def __init__(self, cfg: EpisodeConfig):
+    def __init__(self, cfg: EpisodeConfig, push_level_policy=None):
         self.cfg = cfg
-        self.controller = make_controller(cfg)
+        self.controller = make_controller(cfg, push_level_policy)
         self.plant = EpisodePlant(cfg, self.controller)
 
     @property
@@ -336,8 +339,8 @@ class Episode:
         return EpisodeResult(self.plant.summary(), self.plant.logger.log())
 
 
-def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
-    return Episode(cfg).run()
+def run_episode(cfg: EpisodeConfig, push_level_policy=None) -> EpisodeResult:
+    return Episode(cfg, push_level_policy).run()
 
 
 __all__ = [

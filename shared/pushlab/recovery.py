@@ -28,6 +28,8 @@ from pushlab.capturability import (
 )
 
 STRATEGY_RANK = {"walk": 0, "ankle": 1, "hip": 2, "step": 3}
+#: The strategy a predicted push level asks for (the level policy, instead of the analytic bounds).
+LEVEL_STRATEGY = {"low": "ankle", "medium": "hip", "medium-high": "step", "high": "step"}
 #: Detection thresholds (documented in the README; false detections are tested over 60 s walks).
 ACCEL_THRESHOLD = 6.0  # m/s^2 of horizontal pelvis acceleration beyond the pattern's
 CP_THRESHOLD_M = 0.04  # capture-point error against the pattern

@@ -8,6 +8,7 @@ episode, the controller service and the dataset sweeps all call it, so they agre
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -28,6 +29,7 @@ from pushlab.footsteps import (
 from pushlab.kinematics import leg_ik
 from pushlab.preview import PreviewController, preview_gains
 from pushlab.recovery import (
+    LEVEL_STRATEGY,
     STRATEGY_RANK,
     HipStrategy,
     PushDetector,
@@ -82,6 +84,10 @@ class WalkingOptions:
     step_recheck_s: float = 0.05
     #: a recovery swing that touches the floor early lands there and then
     early_touchdown: bool = True
+    #: when set, the predicted push level picks the strategy instead of the analytic bounds:
+    #: called with the sensed impact (horizontal COM velocity change over the push, m/s), it
+    #: returns a level (``pushlab.classifier.policy.push_level_policy`` wraps a trained model)
+    push_level_policy: Callable[[float], str] | None = None
     gains: StabilizerGains = field(default_factory=StabilizerGains)
 
 
@@ -184,6 +190,9 @@ class WalkingController:
         self._check_after_landing = False
         self._soft_ankle_until = -math.inf
         self._step_check_at: float | None = None
+        self._vel_prev = np.zeros(2)
+        self._vel_before = np.zeros(2)
+        self.predicted_levels: list[tuple[float, float, str]] = []  # (t, impact m/s, level)
 
     # -- setup ---------------------------------------------------------------------------------
     def _stand_pose(self):
@@ -351,10 +360,18 @@ class WalkingController:
 
     # -- push recovery -------------------------------------------------------------------------
     def _recovery_tick(self, t: float, state: RobotState, xi: np.ndarray, xi_err: np.ndarray, acc_ref: np.ndarray):
+        vel = np.asarray(state.com_vel[:2])
+        try:
+            self._tick_recovery(t, state, xi, xi_err, acc_ref)
+        finally:
+            self._vel_prev = vel
+
+    def _tick_recovery(self, t: float, state: RobotState, xi: np.ndarray, xi_err: np.ndarray, acc_ref: np.ndarray):
         accel_h = horizontal_accel(state.base_quat, state.accel)
         # while recovering, landing impacts would read as pushes: the landing check takes over
         if t >= self._recover_until and self.detector.update(t, accel_h, acc_ref, xi_err):
             self._pending_since = t
+            self._vel_before = self._vel_prev
             self._set_strategy("ankle", t)
         if self._pending_since is not None:
             jump = float(np.hypot(*(accel_h - acc_ref)))
@@ -404,6 +421,9 @@ class WalkingController:
         if err < 1e-6:
             return
         direction = xi_err / err
+        if self.opt.push_level_policy is not None:
+            self._decide_by_level(t, state, xi_err, direction)
+            return
         reach = self._ankle_reach(direction)
         torque = self._hip_torque_limit(state)
         hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
@@ -418,6 +438,23 @@ class WalkingController:
             tau, t1 = hip_plan(self.omega, err - ANKLE_USE * reach, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
             self.hip.start(t, direction, tau, t1)
             self._hip_capture = None  # taken on the next tick, against that tick's gait targets
+            self._set_strategy("hip", t)
+
+    def _decide_by_level(self, t: float, state: RobotState, xi_err: np.ndarray, direction: np.ndarray) -> None:
+        """The level policy: the classifier's push level picks the strategy (capped by the set)."""
+        impact = float(np.hypot(*(np.asarray(state.com_vel[:2]) - self._vel_before)))
+        level = self.opt.push_level_policy(impact)
+        self.predicted_levels.append((t, impact, level))
+        want = LEVEL_STRATEGY.get(level, "ankle")
+        while want != "ankle" and want not in self.allowed:
+            want = "hip" if want == "step" else "ankle"
+        if want == "step":
+            self._capture_step(t, state, xi_err)
+        elif want == "hip":
+            torque = self._hip_torque_limit(state)
+            _, t1 = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
+            self.hip.start(t, direction, torque, t1)
+            self._hip_capture = None
             self._set_strategy("hip", t)
 
     def _hip_torque_limit(self, state: RobotState) -> float:
