@@ -15,6 +15,8 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p.add_argument("--core", choices=("walking", "echo"), default="walking",
                    help="controller core: walking (pushlab.episode.make_controller) or echo (a null core "
                         "for transport benchmarks)")
+    p.add_argument("--strategy-from-classifier", metavar="MODELS_DIR", default=None,
+                   help="let a trained push model's predicted level choose the recovery strategy")
     add_zenoh_args(p)
     p.set_defaults(func=_serve)
 
@@ -29,4 +31,14 @@ def _serve(args: argparse.Namespace) -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     robots = None if args.all or not args.robot else [keys.check_robot_id(r) for r in args.robot]
-    return serve(ZenohOptions.from_args(args), robots, None, FACTORIES[args.core])
+    factory = FACTORIES[args.core]
+    if args.strategy_from_classifier:  # the CLI composes services: the classifier's model, in this core
+        from pushlab.classifier.policy import push_level_policy
+        from pushlab.episode import EpisodeConfig, make_controller
+
+        policy = push_level_policy(args.strategy_from_classifier)
+
+        def factory(config: dict):
+            return make_controller(EpisodeConfig.from_dict(config), policy)
+
+    return serve(ZenohOptions.from_args(args), robots, None, factory)
