@@ -26,6 +26,7 @@ class StabilizerGains:
     force_diff: float = 1.0e-4  # m/s of height difference per newton of force-difference error
     force_leak_s: float = 0.2
     force_limit_m: float = 0.02
+    heading: float = 1.0  # rad of stance-hip yaw per rad of trunk heading error
     trunk: float = 0.5  # rad of stance-hip correction per rad of trunk tilt
 
 

@@ -42,7 +42,7 @@ from pushlab.state import JointCommand, RobotState
 from pushlab.support import ray_exit_distance, signed_distance, support_polygon
 
 LEG_SLICE = {"left": slice(0, 6), "right": slice(6, 12)}
-HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 1, 2, 4, 5  # offsets inside a leg's slice
+HIP_YAW, HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 0, 1, 2, 4, 5  # offsets inside a leg's slice
 # Servo stiffness (N m / rad) and damping (N m s / rad) per leg joint, LEG_JOINTS order.
 KP_LEG = np.array([1500.0, 5000.0, 5000.0, 5000.0, 3000.0, 2500.0])
 KD_LEG = np.array([15.0, 40.0, 40.0, 40.0, 25.0, 20.0])
@@ -307,6 +307,9 @@ class WalkingController:
                 if support in ("double", leg):
                     q_des[s0 + HIP_ROLL] += trunk_gain * roll
                     q_des[s0 + HIP_PITCH] += trunk_gain * pitch
+                    # heading: the stance hips turn the trunk back to the plan's heading, so
+                    # a yaw slip during a push does not steer the following steps off the path
+                    q_des[s0 + HIP_YAW] += self.opt.gains.heading * trunk_yaw(state.base_quat)
 
         if self._strategy != "walk" and self.opt.ankle_cp_gain != 0.0:
             # the paper's ankle strategy, delta_theta_ankle = x_ankle: a pitch / roll bias from the
@@ -556,6 +559,11 @@ def quat_to_mat(quat) -> np.ndarray:
     mat = np.empty(9)
     mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
     return mat.reshape(3, 3)
+
+
+def trunk_yaw(quat) -> float:
+    w, x, y, z = quat
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def trunk_roll_pitch(quat) -> tuple[float, float]:
