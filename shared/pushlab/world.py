@@ -165,13 +165,17 @@ class World:
 
     def step(self, cmd: JointCommand) -> RobotState:
         """Apply ``cmd`` for one control period; returns the next state."""
+        self.advance(cmd)
+        return self.sense()
+
+    def advance(self, cmd: JointCommand) -> None:
+        """The physics of one control period under ``cmd`` (pushes included), without sensing."""
         self.apply(cmd)
         self._start_pushes()
         mujoco.mj_step(self.model, self.data, nstep=self.nstep)
         self._update_pushes()
         mujoco.mj_forward(self.model, self.data)
         self.seq += 1
-        return self.sense()
 
     # -- pushes --------------------------------------------------------------------------------
     def schedule_push(self, spec: PushSpec) -> None:

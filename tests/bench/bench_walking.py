@@ -29,12 +29,7 @@ def split(cfg: EpisodeConfig) -> dict:
         a = time.perf_counter()
         cmd = c.step(state)
         b = time.perf_counter()
-        w.apply(cmd)
-        w._start_pushes()
-        mujoco.mj_step(w.model, w.data, nstep=w.nstep)
-        w._update_pushes()
-        mujoco.mj_forward(w.model, w.data)
-        w.seq += 1
+        w.advance(cmd)
         d = time.perf_counter()
         state = w.sense()
         logger.record(state, cmd, w.measure())
