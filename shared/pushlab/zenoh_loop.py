@@ -136,3 +136,18 @@ def stop_on_signals(inbox: Inbox | None = None) -> threading.Event:
         signal.signal(signal.SIGTERM, handle)
         signal.signal(signal.SIGINT, handle)
     return stop
+
+
+def run_service(conf: Any, make_service: Callable[[Any], Any], stop: threading.Event | None = None) -> None:
+    """Open a Zenoh session with ``conf``, build the service in it, declare it and run it until
+    ``stop`` is set (default: SIGTERM / SIGINT); the service is closed and the session with it."""
+    import zenoh
+
+    with zenoh.open(conf) as session:
+        svc = make_service(session)
+        stop = stop or stop_on_signals(svc.inbox)
+        svc.declare()
+        try:
+            svc.run(stop)
+        finally:
+            svc.close()

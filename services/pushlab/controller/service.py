@@ -14,7 +14,7 @@ from pushlab import keys
 from pushlab.controller.dispatch import Dispatcher, Factory, default_factory
 from pushlab.messages import ENCODING, encode
 from pushlab.zenoh_config import ZenohOptions, build_config
-from pushlab.zenoh_loop import STOP, Inbox, stop_on_signals
+from pushlab.zenoh_loop import STOP, Inbox, run_service
 
 log = logging.getLogger("pushlab.controller")
 JSON = zenoh.Encoding(ENCODING)
@@ -101,13 +101,6 @@ class ControllerService:
 def serve(opts: ZenohOptions, robots: list[str] | None, stop: threading.Event | None = None,
           factory: Factory = default_factory) -> int:
     """Serve ``robots`` (None: all) until ``stop`` is set (default: until SIGTERM / SIGINT)."""
-    with zenoh.open(build_config(opts)) as session:
-        svc = ControllerService(session, robots, factory)
-        stop = stop or stop_on_signals(svc.inbox)
-        svc.declare()
-        try:
-            svc.run(stop)
-        finally:
-            svc.close()
+    run_service(build_config(opts), lambda session: ControllerService(session, robots, factory), stop)
     log.info("controller stopped")
     return 0

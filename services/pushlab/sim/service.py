@@ -39,7 +39,7 @@ from pushlab.robot import JOINT_NAMES, model_xml_path
 from pushlab.sim.run import Run, Timing
 from pushlab.state import JointCommand
 from pushlab.zenoh_config import ZenohOptions, build_config
-from pushlab.zenoh_loop import STOP, Inbox, stop_on_signals
+from pushlab.zenoh_loop import STOP, Inbox, run_service
 
 log = logging.getLogger("pushlab.sim")
 JSON = zenoh.Encoding(ENCODING)
@@ -455,13 +455,6 @@ class SimService:
 def serve(opts: ZenohOptions, robot: str, stop: threading.Event | None = None, timing: Timing | None = None,
           bodies_hz: float = keys.BODIES_HZ, telemetry_drop: bool = False) -> int:
     """Run the sim worker of ``robot`` until ``stop`` is set (default: until SIGTERM / SIGINT)."""
-    with zenoh.open(build_config(opts)) as session:
-        svc = SimService(session, robot, timing, bodies_hz, telemetry_drop)
-        stop = stop or stop_on_signals(svc.inbox)
-        svc.declare()
-        try:
-            svc.run(stop)
-        finally:
-            svc.close()
+    run_service(build_config(opts), lambda session: SimService(session, robot, timing, bodies_hz, telemetry_drop), stop)
     log.info("sim %s stopped", robot)
     return 0
