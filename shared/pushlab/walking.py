@@ -57,6 +57,7 @@ MAX_RECOVERY_SWING_S = 0.40
 ANKLE_BIAS_MAX = 0.08  # rad: keeps the ankle strategy's torque within what the sole can carry
 ANKLE_USE = 0.8  # fraction of the CoP reach the ankle strategy is trusted with
 TOUCHDOWN_FRACTION = 0.15  # of the weight on a swing sole: it has landed
+HEADING_SMOOTH_S = 0.05  # time constant of the heading control's hip yaw offsets
 DECIDE_AFTER_S = 0.06  # the strategy is chosen once the push is over (or this long after detection)
 
 
@@ -82,6 +83,9 @@ class WalkingOptions:
     #: with the hip allowed, a step comes only if the capture point still runs away this long (s)
     #: after the hip strategy started (0: step at once)
     step_recheck_s: float = 0.05
+    #: while recovering in single support, a step is taken once the capture-point error exceeds
+    #: this fraction of the stance sole's CoP reach and still grows (0: never)
+    watch_reach: float = 0.0
     #: a recovery swing that touches the floor early lands there and then
     early_touchdown: bool = True
     #: when set, the predicted push level picks the strategy instead of the analytic bounds:
@@ -191,8 +195,11 @@ class WalkingController:
         self._soft_ankle_until = -math.inf
         self._step_check_at: float | None = None
         self._vel_prev = np.zeros(2)
+        self._err_prev = 0.0
         self._vel_before = np.zeros(2)
         self.predicted_levels: list[tuple[float, float, str]] = []  # (t, impact m/s, level)
+        self._yaw_cmd = {leg: 0.0 for leg in robot.LEGS}  # hip yaw offsets of the heading control
+        self._yaw_liftoff = {leg: 0.0 for leg in robot.LEGS}  # ... when the leg lifted off
 
     # -- setup ---------------------------------------------------------------------------------
     def _stand_pose(self):
@@ -273,6 +280,9 @@ class WalkingController:
             else:
                 left = swing
 
+        swing_progress = 0.0
+        if ph.kind == "single":
+            swing_progress = hor
         share_left = self._left_share(support, ref_now)
         fb = None
         if self.opt.stabilize:
@@ -307,9 +317,7 @@ class WalkingController:
                 if support in ("double", leg):
                     q_des[s0 + HIP_ROLL] += trunk_gain * roll
                     q_des[s0 + HIP_PITCH] += trunk_gain * pitch
-                    # heading: the stance hips turn the trunk back to the plan's heading, so
-                    # a yaw slip during a push does not steer the following steps off the path
-                    q_des[s0 + HIP_YAW] += self.opt.gains.heading * trunk_yaw(state.base_quat)
+            self._heading(state, support, swing_progress, q_des)
 
         if self._strategy != "walk" and self.opt.ankle_cp_gain != 0.0:
             # the paper's ankle strategy, delta_theta_ankle = x_ankle: a pitch / roll bias from the
@@ -350,6 +358,29 @@ class WalkingController:
             done=self.done,
         )
 
+    def _heading(self, state: RobotState, support: str, swing_progress: float, q_des: np.ndarray) -> None:
+        """Keep the trunk and the footholds on the plan's heading (yaw 0) after a yaw slip.
+
+        Single support: the stance hip turns the trunk back (proportional to its yaw) and the
+        swinging hip moves from where it lifted off to minus the trunk's yaw, so the sole lands
+        pointing along the path. Double support holds both (the soles fix the trunk's yaw). The
+        offsets are smoothed so no phase change steps a hip.
+        """
+        gain = self.opt.gains.heading
+        yaw = trunk_yaw(state.base_quat)
+        blend = min(1.0, self.dt / HEADING_SMOOTH_S)
+        for leg in robot.LEGS:
+            if support == "double":
+                target = self._yaw_cmd[leg]
+            elif support == leg:
+                target = gain * yaw
+            else:
+                target = (1.0 - swing_progress) * self._yaw_liftoff[leg] - swing_progress * gain * yaw
+            if support != other(leg):
+                self._yaw_liftoff[leg] = self._yaw_cmd[leg]
+            self._yaw_cmd[leg] += blend * (target - self._yaw_cmd[leg])
+            q_des[LEG_SLICE[leg].start + HIP_YAW] += self._yaw_cmd[leg]
+
     def _advance_phase(self, t: float) -> None:
         i = self.plan.phase_at(t)
         while self._phase_index < i:  # footsteps completed since the last tick
@@ -386,6 +417,8 @@ class WalkingController:
             err = float(np.hypot(*xi_err))
             if err > 1e-6 and err > ANKLE_USE * self._ankle_reach(xi_err / err):
                 self._capture_step(t, state, xi_err)
+        elif self._step_needed(t, xi_err):
+            self._capture_step(t, state, xi_err)
         elif self._check_after_landing:
             # a capture step has landed: one more if the capture point is not over the new support
             self._check_after_landing = False
@@ -395,6 +428,21 @@ class WalkingController:
                 poly = support_polygon(soles, g.sole_half_length, g.sole_half_width, SAFE_MARGIN_M)
                 if signed_distance(poly, xi) < 0.0:
                     self._capture_step(t, state, xi_err)
+
+    def _step_needed(self, t: float, xi_err: np.ndarray) -> bool:
+        """While recovering in single support: the capture-point error is more than the stance
+        ankle can take back and still growing, so only a step will do."""
+        err = float(np.hypot(*xi_err))
+        growing = err > self._err_prev
+        self._err_prev = err
+        if t >= self._recover_until or "step" not in self.allowed or self.recovery_steps >= MAX_RECOVERY_STEPS:
+            return False
+        ph = self.plan.phases[self._phase_index]
+        if ph.kind != "single" or ph.recovery or (self.hip.active and t - self.hip.t_start < 2.0 * self.hip.t1):
+            return False
+        if not growing or err < 1e-6 or self.opt.watch_reach <= 0.0:
+            return False
+        return err > self.opt.watch_reach * self._ankle_reach(xi_err / err)
 
     def _set_strategy(self, name: str, t: float) -> None:
         if STRATEGY_RANK[name] >= STRATEGY_RANK[self._strategy] or t >= self._recover_until:
