@@ -56,6 +56,7 @@ class Stabilizer:
         cop_ref: dict[str, np.ndarray | None],
         share_left: float,
         double_support: bool,
+        force_gain_scale: float = 1.0,
     ) -> StabilizerOutput:
         g, dt = self.gains, self.dt
         for i, leg in enumerate(LEGS):
@@ -74,7 +75,7 @@ class Stabilizer:
             total = foot_force[0] + foot_force[1]
             diff_ref = (2.0 * share_left - 1.0) * total
             diff = foot_force[0] - foot_force[1]
-            ddz += g.force_diff * (diff - diff_ref)  # the overloaded sole goes up
+            ddz += force_gain_scale * g.force_diff * (diff - diff_ref)  # the overloaded sole goes up
         self.dz = _clip(self.dz + ddz * dt, g.force_limit_m)
         return StabilizerOutput(
             ankle_pitch=dict(self.pitch),

@@ -49,7 +49,7 @@ KD_LEG = np.array([15.0, 40.0, 40.0, 40.0, 25.0, 20.0])
 PREVIEW_HORIZON_S = 1.6
 EYE3 = np.eye(3)
 RECOVERY_WINDOW_S = 2.0  # after a push: COM-offset learning paused, strategy reported
-RECOVERY_DS_S = 0.15  # double support after a recovery step
+RECOVERY_DS_S = 0.45  # double support after a recovery step (time for the weight to move over)
 RECOVERY_SWING_HEIGHT_M = 0.04
 MAX_RECOVERY_STEPS = 4
 MIN_RECOVERY_SWING_S = 0.25
@@ -72,7 +72,7 @@ class WalkingOptions:
     strategies: str = "ankle+hip+step"
     resync: bool = True
     recovery_ik: bool = False
-    soft_ankle_kp: float = 200.0
+    soft_ankle_kp: float = 2500.0
     #: ankle strategy gain: rad of ankle bias per metre of capture-point error (negative: the
     #: ankles yield to the push, so the servos do not drive the CoP onto the toe and tip the sole)
     ankle_cp_gain: float = 0.0
@@ -86,6 +86,16 @@ class WalkingOptions:
     #: while recovering in single support, a step is taken once the capture-point error exceeds
     #: this fraction of the stance sole's CoP reach and still grows (0: never)
     watch_reach: float = 0.0
+    check_after_landing: bool = False
+    recovery_force_gain: float = 3.0
+    resync_on_landing: bool = True
+    #: after a capture step, each following step moves by the capture-point error beyond this (m)
+    adjust_min: float = 1.0
+    #: a strategy chosen in double support is chosen again when single support begins
+    redecide: bool = True
+    redecide_margin: float = -0.03
+    #: re-plans (capture steps, their landing) start from the measured positions of loaded soles
+    anchor_feet: bool = True
     #: a recovery swing that touches the floor early lands there and then
     early_touchdown: bool = True
     #: when set, the predicted push level picks the strategy instead of the analytic bounds:
@@ -196,6 +206,7 @@ class WalkingController:
         self._step_check_at: float | None = None
         self._vel_prev = np.zeros(2)
         self._err_prev = 0.0
+        self._redecide_in_single = False
         self._vel_before = np.zeros(2)
         self.predicted_levels: list[tuple[float, float, str]] = []  # (t, impact m/s, level)
         self._yaw_cmd = {leg: 0.0 for leg in robot.LEGS}  # hip yaw offsets of the heading control
@@ -287,7 +298,10 @@ class WalkingController:
         fb = None
         if self.opt.stabilize:
             cop_ref = {leg: (ref_now if support == leg else None) for leg in robot.LEGS}
-            fb = self.stab.update(state.foot_cop, state.foot_force, cop_ref, share_left, support == "double")
+            # recovering, the weight must follow the plan between the soles faster (a capture step
+            # lands on a stiff leg and would otherwise carry the whole weight at once)
+            scale = self.opt.recovery_force_gain if t < self._recover_until else 1.0
+            fb = self.stab.update(state.foot_cop, state.foot_force, cop_ref, share_left, support == "double", scale)
             left[2] += fb.foot_dz["left"]
             right[2] += fb.foot_dz["right"]
 
@@ -389,7 +403,8 @@ class WalkingController:
                 self.steps_completed += 1
                 self.feet[other(prev.stance)][:2] = prev.swing_to
                 if prev.recovery:
-                    self._check_after_landing = True
+                    self._check_after_landing = self.opt.check_after_landing
+                    self._redecide_in_single = self.opt.redecide
             self._phase_index += 1
 
     # -- push recovery -------------------------------------------------------------------------
@@ -417,12 +432,16 @@ class WalkingController:
             err = float(np.hypot(*xi_err))
             if err > 1e-6 and err > ANKLE_USE * self._ankle_reach(xi_err / err):
                 self._capture_step(t, state, xi_err)
+        elif self._redecide_in_single and self.plan.phases[self._phase_index].kind == "single":
+            self._redecide_in_single = False
+            if t < self._recover_until and not self.plan.phases[self._phase_index].recovery:
+                self._redecide(t, state, xi_err)
         elif self._step_needed(t, xi_err):
             self._capture_step(t, state, xi_err)
         elif self._check_after_landing:
             # a capture step has landed: one more if the capture point is not over the new support
             self._check_after_landing = False
-            if self.recovery_steps < MAX_RECOVERY_STEPS and "step" in self.allowed:
+            if self.recovery_steps < MAX_RECOVERY_STEPS and "step" in self.allowed and self.opt.check_after_landing:
                 soles = [(self.feet[leg][:2], 0.0) for leg in robot.LEGS]
                 g = self.geo
                 poly = support_polygon(soles, g.sole_half_length, g.sole_half_width, SAFE_MARGIN_M)
@@ -478,6 +497,8 @@ class WalkingController:
         reach = self._ankle_reach(direction)
         torque = self._hip_torque_limit(state)
         hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
+        # decided on two soles: decide again when the stance narrows to one
+        self._redecide_in_single = self.opt.redecide and self.plan.phases[self._phase_index].kind == "double"
         if err <= ANKLE_USE * reach or self.allowed == {"ankle"}:
             return
         if "step" in self.allowed and err > ANKLE_USE * reach + hip_extra + self.opt.step_margin:
@@ -486,10 +507,30 @@ class WalkingController:
                 return
             self._step_check_at = t + self.opt.step_recheck_s  # escalate only if the hip falls short
         if "hip" in self.allowed:
-            tau, t1 = hip_plan(self.omega, err - ANKLE_USE * reach, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
-            self.hip.start(t, direction, tau, t1)
-            self._hip_capture = None  # taken on the next tick, against that tick's gait targets
-            self._set_strategy("hip", t)
+            self._start_hip(t, direction, err - ANKLE_USE * reach, torque)
+
+    def _start_hip(self, t: float, direction: np.ndarray, need: float, torque: float) -> None:
+        tau, t1 = hip_plan(self.omega, need, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
+        self.hip.start(t, direction, tau, t1)
+        self._hip_capture = None  # taken on the next tick, against that tick's gait targets
+        self._set_strategy("hip", t)
+
+    def _redecide(self, t: float, state: RobotState, xi_err: np.ndarray) -> None:
+        """The support has narrowed to one sole since the strategy was chosen: choose again."""
+        err = float(np.hypot(*xi_err))
+        if err < 1e-6 or self._step_check_at is not None:
+            return
+        direction = xi_err / err
+        reach = ANKLE_USE * self._ankle_reach(direction)
+        torque = self._hip_torque_limit(state)
+        hip_extra = 0.0
+        if "hip" in self.allowed and not self.hip.active:
+            hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
+        if "step" in self.allowed and (err > reach + hip_extra + self.opt.redecide_margin or (
+                self.recovery_steps > 0 and err > self.opt.adjust_min)):
+            self._capture_step(t, state, xi_err)
+        elif "hip" in self.allowed and not self.hip.active and err > reach:
+            self._start_hip(t, direction, err - reach, torque)
 
     def _decide_by_level(self, t: float, state: RobotState, xi_err: np.ndarray, direction: np.ndarray) -> None:
         """The level policy: the classifier's push level picks the strategy (capped by the set)."""
@@ -542,6 +583,7 @@ class WalkingController:
         """
         i = self._phase_index
         ph = self.plan.phases[i]
+        self._anchor_feet(state)
         if ph.kind == "single":
             swing = other(ph.stance)
             duration = min(max(ph.t1 - t, MIN_RECOVERY_SWING_S), MAX_RECOVERY_SWING_S)
@@ -570,7 +612,7 @@ class WalkingController:
         self.hip.active = False
         self._set_strategy("step", t)
 
-    def _replan(self, i: int, swing_phase: Phase, state: RobotState) -> None:
+    def _replan(self, i: int, swing_phase: Phase, state: RobotState, resync: bool = True) -> None:
         """Phases before ``i`` kept, then ``swing_phase`` (a recovery step), then the rest of the walk."""
         stance, swing = swing_phase.stance, other(swing_phase.stance)
         stance_xy, target, t_end = swing_phase.zmp_from, swing_phase.swing_to, swing_phase.t1
@@ -586,7 +628,16 @@ class WalkingController:
         self.plan = FootstepPlan(phases)
         self._phase_index = i
         self._rebuild_reference()
-        self._resync(state)
+        if resync:
+            self._resync(state)
+
+    def _anchor_feet(self, state: RobotState) -> None:
+        """Re-plan from where the loaded soles are (a push can slide the stance sole)."""
+        if not self.opt.anchor_feet:
+            return
+        for i, leg in enumerate(robot.LEGS):
+            if state.foot_force[i] > TOUCHDOWN_FRACTION * self.geo.mass * GRAVITY:
+                self.feet[leg][:2] = state.foot_pos[i][:2]
 
     def _early_touchdown(self, t: float, state: RobotState) -> None:
         """A recovery swing that meets the floor early lands there and then (no driving it in)."""
@@ -597,9 +648,11 @@ class WalkingController:
         if state.foot_force[robot.LEGS.index(leg)] < TOUCHDOWN_FRACTION * self.geo.mass * GRAVITY:
             return
         landed = np.asarray(state.foot_pos[robot.LEGS.index(leg)][:2], dtype=float)
-        swing_phase = Phase("single", ph.t0, t, ph.zmp_from, ph.zmp_to, stance=ph.stance, swing_from=ph.swing_from,
+        self._anchor_feet(state)
+        stance_xy = self.feet[ph.stance][:2].copy()
+        swing_phase = Phase("single", ph.t0, t, stance_xy, stance_xy.copy(), stance=ph.stance, swing_from=ph.swing_from,
                             swing_to=landed, recovery=True, swing_z0=ph.swing_z0)
-        self._replan(self._phase_index, swing_phase, state)
+        self._replan(self._phase_index, swing_phase, state, resync=self.opt.resync_on_landing)
         self._soft_ankle_until = min(self._soft_ankle_until, t)
 
 
