@@ -93,7 +93,6 @@ class WalkingOptions:
     adjust_min: float = 1.0
     #: a strategy chosen in double support is chosen again when single support begins
     redecide: bool = True
-    redecide_margin: float = -0.03
     #: re-plans (capture steps, their landing) start from the measured positions of loaded soles
     anchor_feet: bool = True
     #: a recovery swing that touches the floor early lands there and then
@@ -407,7 +406,6 @@ class WalkingController:
                     self._redecide_in_single = self.opt.redecide
             self._phase_index += 1
 
-    # -- push recovery -------------------------------------------------------------------------
     def _recovery_tick(self, t: float, state: RobotState, xi: np.ndarray, xi_err: np.ndarray, acc_ref: np.ndarray):
         vel = np.asarray(state.com_vel[:2])
         try:
@@ -526,7 +524,7 @@ class WalkingController:
         hip_extra = 0.0
         if "hip" in self.allowed and not self.hip.active:
             hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
-        if "step" in self.allowed and (err > reach + hip_extra + self.opt.redecide_margin or (
+        if "step" in self.allowed and (err > reach + hip_extra + self.opt.step_margin or (
                 self.recovery_steps > 0 and err > self.opt.adjust_min)):
             self._capture_step(t, state, xi_err)
         elif "hip" in self.allowed and not self.hip.active and err > reach:
