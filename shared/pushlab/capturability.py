@@ -21,7 +21,7 @@ from pushlab.config import GRAVITY, SAFE_MARGIN_M
 
 #: Recovery-step limits of the shipped robot (leg reach and swing speed).
 MAX_STEP_LENGTH_M = 0.30  # sagittal, from the stance sole centre
-MAX_STEP_LATERAL_M = 0.35  # lateral, from the stance sole centre (outward)
+MAX_STEP_LATERAL_M = 0.28  # lateral, from the stance sole centre (outward): the far leg still reaches under the trunk
 MIN_STEP_TIME_S = 0.30  # lift-off to touch-down of a recovery step
 #: Forward trunk pitch the hip strategy may use (the hip pitch range allows much more).
 TORSO_RANGE_RAD = 0.25

@@ -97,6 +97,8 @@ class WalkingOptions:
     anchor_feet: bool = True
     #: a recovery swing that touches the floor early lands there and then
     early_touchdown: bool = True
+    #: ... and so does a planned step's swing while recovering from a push
+    early_touchdown_walking: bool = False
     #: when set, the predicted push level picks the strategy instead of the analytic bounds:
     #: called with the sensed impact (horizontal COM velocity change over the push, m/s), it
     #: returns a level (``pushlab.classifier.policy.push_level_policy`` wraps a trained model)
@@ -206,6 +208,7 @@ class WalkingController:
         self._vel_prev = np.zeros(2)
         self._err_prev = 0.0
         self._redecide_in_single = False
+        self._push_dir = np.zeros(2)  # capture-point error direction when the push was decided
         self._vel_before = np.zeros(2)
         self.predicted_levels: list[tuple[float, float, str]] = []  # (t, impact m/s, level)
         self._yaw_cmd = {leg: 0.0 for leg in robot.LEGS}  # hip yaw offsets of the heading control
@@ -489,6 +492,7 @@ class WalkingController:
         if err < 1e-6:
             return
         direction = xi_err / err
+        self._push_dir = direction
         if self.opt.push_level_policy is not None:
             self._decide_by_level(t, state, xi_err, direction)
             return
@@ -519,6 +523,8 @@ class WalkingController:
         if err < 1e-6 or self._step_check_at is not None:
             return
         direction = xi_err / err
+        if self.recovery_steps > 0 and float(np.dot(direction, self._push_dir)) < math.cos(math.radians(60.0)):
+            return  # after a capture step only an error along the push asks for another one
         reach = ANKLE_USE * self._ankle_reach(direction)
         torque = self._hip_torque_limit(state)
         hip_extra = 0.0
@@ -640,7 +646,8 @@ class WalkingController:
     def _early_touchdown(self, t: float, state: RobotState) -> None:
         """A recovery swing that meets the floor early lands there and then (no driving it in)."""
         ph = self.plan.phases[self._phase_index]
-        if ph.kind != "single" or not ph.recovery or t - ph.t0 < 0.4 * ph.duration or t >= ph.t1:
+        recovering = ph.recovery or (self.opt.early_touchdown_walking and t < self._recover_until)
+        if ph.kind != "single" or not recovering or t - ph.t0 < 0.4 * ph.duration or t >= ph.t1:
             return
         leg = other(ph.stance)
         if state.foot_force[robot.LEGS.index(leg)] < TOUCHDOWN_FRACTION * self.geo.mass * GRAVITY:
