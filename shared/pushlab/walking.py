@@ -57,6 +57,7 @@ MAX_RECOVERY_SWING_S = 0.40
 ANKLE_BIAS_MAX = 0.08  # rad: keeps the ankle strategy's torque within what the sole can carry
 ANKLE_USE = 0.8  # fraction of the CoP reach the ankle strategy is trusted with
 TOUCHDOWN_FRACTION = 0.15  # of the weight on a swing sole: it has landed
+FOLLOW_LANDING_MIN_M = 0.015  # a landing this far off its target moves the plan with it
 HEADING_SMOOTH_S = 0.05  # time constant of the heading control's hip yaw offsets
 DECIDE_AFTER_S = 0.06  # the strategy is chosen once the push is over (or this long after detection)
 
@@ -87,6 +88,8 @@ class WalkingOptions:
     #: this fraction of the stance sole's CoP reach and still grows (0: never)
     watch_reach: float = 0.0
     check_after_landing: bool = False
+    #: a planned step that lands off its target translates the rest of the plan with it
+    follow_landings: bool = True
     recovery_force_gain: float = 3.0
     resync_on_landing: bool = True
     #: after a capture step, each following step moves by the capture-point error beyond this (m)
@@ -260,7 +263,7 @@ class WalkingController:
         t = self.k * self.dt
         if self.opt.early_touchdown:
             self._early_touchdown(t, state)
-        self._advance_phase(t)
+        self._advance_phase(t, state)
         com = np.asarray(state.com[:2])
         com_vel = np.asarray(state.com_vel[:2])
         xi_meas = com + com_vel / self.omega
@@ -397,7 +400,7 @@ class WalkingController:
             self._yaw_cmd[leg] += blend * (target - self._yaw_cmd[leg])
             q_des[LEG_SLICE[leg].start + HIP_YAW] += self._yaw_cmd[leg]
 
-    def _advance_phase(self, t: float) -> None:
+    def _advance_phase(self, t: float, state: RobotState) -> None:
         i = self.plan.phase_at(t)
         while self._phase_index < i:  # footsteps completed since the last tick
             prev = self.plan.phases[self._phase_index]
@@ -407,7 +410,32 @@ class WalkingController:
                 if prev.recovery:
                     self._check_after_landing = self.opt.check_after_landing
                     self._redecide_in_single = self.opt.redecide
+                elif self.opt.follow_landings:
+                    self._follow_landing(self._phase_index, other(prev.stance), state)
             self._phase_index += 1
+
+    def _follow_landing(self, i: int, leg: str, state: RobotState) -> None:
+        """A planned step landed off its target (after a slip or a push): the plan and the
+        pattern translate by the landing error, so the walk goes on from where the robot is.
+
+        Feet, footholds, ZMP reference and pattern move together, so the joint targets do not
+        jump; only the pattern's notion of "where" changes.
+        """
+        landed = np.asarray(state.foot_pos[robot.LEGS.index(leg)][:2], dtype=float)
+        delta = landed - self.plan.phases[i].swing_to
+        if float(np.hypot(*delta)) < FOLLOW_LANDING_MIN_M:
+            return
+        for ph in self.plan.phases[i + 1 :]:
+            for name in ("zmp_from", "zmp_to", "swing_from", "swing_to"):
+                pos = getattr(ph, name)
+                if pos is not None:
+                    setattr(ph, name, pos + delta)
+        self.plan.phases[i].swing_to = landed.copy()
+        for foot in self.feet.values():
+            foot[:2] += delta
+        self.preview.state[:, 0] += delta
+        self._com_cmd_prev += delta
+        self._rebuild_reference()
 
     def _recovery_tick(self, t: float, state: RobotState, xi: np.ndarray, xi_err: np.ndarray, acc_ref: np.ndarray):
         vel = np.asarray(state.com_vel[:2])
