@@ -101,7 +101,7 @@ class WalkingOptions:
     #: a recovery swing that touches the floor early lands there and then
     early_touchdown: bool = True
     #: ... and so does a planned step's swing while recovering from a push
-    early_touchdown_walking: bool = False
+    early_touchdown_walking: bool = True
     #: when set, the predicted push level picks the strategy instead of the analytic bounds:
     #: called with the sensed impact (horizontal COM velocity change over the push, m/s), it
     #: returns a level (``pushlab.classifier.policy.push_level_policy`` wraps a trained model)
