@@ -58,6 +58,7 @@ ANKLE_BIAS_MAX = 0.08  # rad: keeps the ankle strategy's torque within what the 
 ANKLE_USE = 0.8  # fraction of the CoP reach the ankle strategy is trusted with
 TOUCHDOWN_FRACTION = 0.15  # of the weight on a swing sole: it has landed
 FOLLOW_LANDING_MIN_M = 0.015  # a landing this far off its target moves the plan with it
+REDECIDE_CONE_DEG = 60.0  # a re-decision acts on capture-point errors this close to the push's direction
 HEADING_SMOOTH_S = 0.05  # time constant of the heading control's hip yaw offsets
 DECIDE_AFTER_S = 0.06  # the strategy is chosen once the push is over (or this long after detection)
 
@@ -551,8 +552,8 @@ class WalkingController:
         if err < 1e-6 or self._step_check_at is not None:
             return
         direction = xi_err / err
-        if self.recovery_steps > 0 and float(np.dot(direction, self._push_dir)) < math.cos(math.radians(60.0)):
-            return  # after a capture step only an error along the push asks for another one
+        if float(np.dot(direction, self._push_dir)) < math.cos(math.radians(REDECIDE_CONE_DEG)):
+            return  # only an error along the push is the push's; the rest is the walk's to absorb
         reach = ANKLE_USE * self._ankle_reach(direction)
         torque = self._hip_torque_limit(state)
         hip_extra = 0.0
