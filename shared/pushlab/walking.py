@@ -39,7 +39,7 @@ from pushlab.recovery import (
 )
 from pushlab.stabilizer import Stabilizer, StabilizerGains
 from pushlab.state import JointCommand, RobotState
-from pushlab.support import ray_exit_distance, signed_distance, support_polygon
+from pushlab.support import ray_exit_distance, support_polygon
 
 LEG_SLICE = {"left": slice(0, 6), "right": slice(6, 12)}
 HIP_YAW, HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 0, 1, 2, 4, 5  # offsets inside a leg's slice
@@ -72,8 +72,12 @@ class WalkingOptions:
     com_adapt_s: float = 3.0
     #: strategy set: none | ankle | ankle+hip | ankle+hip+step
     strategies: str = "ankle+hip+step"
+    #: a re-plan restarts the pattern from the measured COM state
     resync: bool = True
+    #: while recovering, solve the swing leg against the measured trunk (measured worse: hard landings)
     recovery_ik: bool = False
+    #: stance ankle stiffness (N m/rad) during a capture step; 200 (a compliant ankle) was
+    #: measured worse than keeping it near the gait's
     soft_ankle_kp: float = 2500.0
     #: ankle strategy gain: rad of ankle bias per metre of capture-point error (negative: the
     #: ankles yield to the push, so the servos do not drive the CoP onto the toe and tip the sole)
@@ -85,16 +89,11 @@ class WalkingOptions:
     #: with the hip allowed, a step comes only if the capture point still runs away this long (s)
     #: after the hip strategy started (0: step at once)
     step_recheck_s: float = 0.05
-    #: while recovering in single support, a step is taken once the capture-point error exceeds
-    #: this fraction of the stance sole's CoP reach and still grows (0: never)
-    watch_reach: float = 0.0
-    check_after_landing: bool = False
     #: a planned step that lands off its target translates the rest of the plan with it
     follow_landings: bool = True
+    #: while recovering, the weight-split (foot force difference) control runs this many times
+    #: faster, so a capture step does not land on a stiff leg that takes the whole weight at once
     recovery_force_gain: float = 3.0
-    resync_on_landing: bool = True
-    #: after a capture step, each following step moves by the capture-point error beyond this (m)
-    adjust_min: float = 1.0
     #: a strategy chosen in double support is chosen again when single support begins
     redecide: bool = True
     #: re-plans (capture steps, their landing) start from the measured positions of loaded soles
@@ -206,11 +205,9 @@ class WalkingController:
         self._pending_since: float | None = None
         self._strategy = "walk"
         self._hip_capture: np.ndarray | None = None
-        self._check_after_landing = False
         self._soft_ankle_until = -math.inf
         self._step_check_at: float | None = None
         self._vel_prev = np.zeros(2)
-        self._err_prev = 0.0
         self._redecide_in_single = False
         self._push_dir = np.zeros(2)  # capture-point error direction when the push was decided
         self._vel_before = np.zeros(2)
@@ -409,7 +406,6 @@ class WalkingController:
                 self.steps_completed += 1
                 self.feet[other(prev.stance)][:2] = prev.swing_to
                 if prev.recovery:
-                    self._check_after_landing = self.opt.check_after_landing
                     self._redecide_in_single = self.opt.redecide
                 elif self.opt.follow_landings:
                     self._follow_landing(self._phase_index, other(prev.stance), state)
@@ -466,32 +462,6 @@ class WalkingController:
             self._redecide_in_single = False
             if t < self._recover_until and not self.plan.phases[self._phase_index].recovery:
                 self._redecide(t, state, xi_err)
-        elif self._step_needed(t, xi_err):
-            self._capture_step(t, state, xi_err)
-        elif self._check_after_landing:
-            # a capture step has landed: one more if the capture point is not over the new support
-            self._check_after_landing = False
-            if self.recovery_steps < MAX_RECOVERY_STEPS and "step" in self.allowed and self.opt.check_after_landing:
-                soles = [(self.feet[leg][:2], 0.0) for leg in robot.LEGS]
-                g = self.geo
-                poly = support_polygon(soles, g.sole_half_length, g.sole_half_width, SAFE_MARGIN_M)
-                if signed_distance(poly, xi) < 0.0:
-                    self._capture_step(t, state, xi_err)
-
-    def _step_needed(self, t: float, xi_err: np.ndarray) -> bool:
-        """While recovering in single support: the capture-point error is more than the stance
-        ankle can take back and still growing, so only a step will do."""
-        err = float(np.hypot(*xi_err))
-        growing = err > self._err_prev
-        self._err_prev = err
-        if t >= self._recover_until or "step" not in self.allowed or self.recovery_steps >= MAX_RECOVERY_STEPS:
-            return False
-        ph = self.plan.phases[self._phase_index]
-        if ph.kind != "single" or ph.recovery or (self.hip.active and t - self.hip.t_start < 2.0 * self.hip.t1):
-            return False
-        if not growing or err < 1e-6 or self.opt.watch_reach <= 0.0:
-            return False
-        return err > self.opt.watch_reach * self._ankle_reach(xi_err / err)
 
     def _set_strategy(self, name: str, t: float) -> None:
         if STRATEGY_RANK[name] >= STRATEGY_RANK[self._strategy] or t >= self._recover_until:
@@ -559,8 +529,8 @@ class WalkingController:
         hip_extra = 0.0
         if "hip" in self.allowed and not self.hip.active:
             hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
-        if "step" in self.allowed and (err > reach + hip_extra + self.opt.step_margin or (
-                self.recovery_steps > 0 and err > self.opt.adjust_min)):
+        step_left = self.recovery_steps < MAX_RECOVERY_STEPS
+        if "step" in self.allowed and step_left and err > reach + hip_extra + self.opt.step_margin:
             self._capture_step(t, state, xi_err)
         elif "hip" in self.allowed and not self.hip.active and err > reach:
             self._start_hip(t, direction, err - reach, torque)
@@ -645,7 +615,7 @@ class WalkingController:
         self.hip.active = False
         self._set_strategy("step", t)
 
-    def _replan(self, i: int, swing_phase: Phase, state: RobotState, resync: bool = True) -> None:
+    def _replan(self, i: int, swing_phase: Phase, state: RobotState) -> None:
         """Phases before ``i`` kept, then ``swing_phase`` (a recovery step), then the rest of the walk."""
         stance, swing = swing_phase.stance, other(swing_phase.stance)
         stance_xy, target, t_end = swing_phase.zmp_from, swing_phase.swing_to, swing_phase.t1
@@ -661,8 +631,7 @@ class WalkingController:
         self.plan = FootstepPlan(phases)
         self._phase_index = i
         self._rebuild_reference()
-        if resync:
-            self._resync(state)
+        self._resync(state)
 
     def _anchor_feet(self, state: RobotState) -> None:
         """Re-plan from where the loaded soles are (a push can slide the stance sole)."""
@@ -686,7 +655,7 @@ class WalkingController:
         stance_xy = self.feet[ph.stance][:2].copy()
         swing_phase = Phase("single", ph.t0, t, stance_xy, stance_xy.copy(), stance=ph.stance, swing_from=ph.swing_from,
                             swing_to=landed, recovery=True, swing_z0=ph.swing_z0)
-        self._replan(self._phase_index, swing_phase, state, resync=self.opt.resync_on_landing)
+        self._replan(self._phase_index, swing_phase, state)
         self._soft_ankle_until = min(self._soft_ankle_until, t)
 
 
