@@ -4,8 +4,10 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
+from pushlab.boundary import push_times
 from pushlab.config import GAIT_NAMES
 from pushlab.episode import Episode, EpisodeConfig, run_episode
 from pushlab.world import PushSpec
@@ -43,6 +45,40 @@ def test_a_large_push_makes_the_step_strategy_insert_a_step():
     p = r.summary()["pushes"][0]
     assert p["strategy"] == "step" and p["steps_taken"] >= 1
     assert max(r.log["recovery_steps"]) == p["steps_taken"]
+
+
+def _push(strategies: str, level: str, t: float, gait: str = "normal") -> dict:
+    cfg = EpisodeConfig(gait=gait, steps=12, strategies=strategies, pushes=[PushSpec(level, t, 0.0)])
+    return run_episode(cfg).summary()["pushes"][0]
+
+
+def test_the_ankles_alone_save_a_medium_push_that_topples_the_bare_walk():
+    # early single support: the capture point is only 3.6 cm ahead of the stance sole
+    assert not _push("none", "medium", 2.6)["recovered"]
+    p = _push("ankle", "medium", 2.6)
+    assert p["recovered"] and p["strategy"] == "ankle"
+
+
+def test_the_hip_saves_a_medium_high_push_the_ankles_cannot():
+    assert not _push("ankle", "medium-high", 2.0)["recovered"]
+    p = _push("ankle+hip", "medium-high", 2.0)
+    assert p["recovered"] and p["strategy"] == "hip" and p["steps_taken"] == 0
+
+
+def test_a_capture_step_saves_a_medium_high_push_ankles_and_hip_cannot():
+    assert not _push("ankle+hip", "medium-high", 3.4)["recovered"]
+    p = _push("ankle+hip+step", "medium-high", 3.4)
+    assert p["recovered"] and p["strategy"] == "step" and p["steps_taken"] >= 1
+
+
+@pytest.mark.parametrize("level", ["low", "medium", "medium-high"])
+def test_all_strategies_recover_pushes_from_behind_at_eight_phases_and_walk_ten_steps_on(level):
+    for t in push_times("normal", 8):
+        r = run_episode(EpisodeConfig(steps=14, pushes=[PushSpec(level, t, 0.0)]))
+        p = r.summary()["pushes"][0]
+        steps = r.log["steps_completed"]
+        after = int(steps[-1] - steps[np.searchsorted(r.log["t"], t)])
+        assert p["recovered"] and after >= 10, (level, t, p["strategy"], after)
 
 
 def test_strategy_none_reports_no_recovery_action():
