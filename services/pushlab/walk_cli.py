@@ -141,6 +141,9 @@ def _boundary(args: argparse.Namespace) -> int:
     print(f"gait {result['gait']}, push at {result['direction_deg']:.0f} deg, {result['phases']} phases (COM dv, m/s)")
     print("analytic (walking, min over phases): " + ", ".join(f"{k} {v:.3f}" for k, v in result["analytic"].items()))
     print("measured (min over phases):          " + ", ".join(f"{k} {v:.3f}" for k, v in result["measured"].items()))
+    for level, cal in result["levels"].items():
+        bands = ", ".join(f"{k} {n}" for k, n in cal["phases_per_band"].items() if n)
+        print(f"level {level}: COM dv {cal['dv_mps']:.3f} m/s, phases per analytic band: {bands}")
     return 0
 
 

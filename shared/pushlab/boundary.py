@@ -17,7 +17,7 @@ import numpy as np
 
 from pushlab import robot
 from pushlab.capturability import bounds
-from pushlab.config import GAITS
+from pushlab.config import GAITS, PUSH_LEVEL_NAMES
 from pushlab.episode import STRATEGY_SETS, EpisodeConfig, run_episode
 from pushlab.world import PushSpec
 
@@ -78,6 +78,38 @@ def nominal_offsets(gait: str, times: list[float], angle_deg: float) -> dict[flo
     return out
 
 
+BANDS = ("ankle", "hip", "step1", "step_inf")
+
+
+def level_impulses(gait: str, angle_deg: float = 0.0) -> dict[str, float]:
+    """The impulse (N s) each ball level delivers, measured on the standing robot."""
+    out = {}
+    for level in PUSH_LEVEL_NAMES:
+        cfg = EpisodeConfig(gait=gait, steps=0, strategies="none", pushes=[PushSpec(level, 0.5, angle_deg)])
+        out[level] = float(run_episode(cfg).summary()["pushes"][0]["impulse_ns"])
+    return out
+
+
+def band(dv: float, analytic: dict[str, float]) -> str:
+    """The weakest analytic strategy whose bound covers a COM velocity change (else ``beyond``)."""
+    return next((name for name in BANDS if dv <= analytic[name]), "beyond")
+
+
+def level_calibration(gait: str, per_phase: dict, mass: float, angle_deg: float = 0.0) -> dict:
+    """Where each ball level falls against the analytic bounds, phase by phase.
+
+    The paper's levels are meant as: ``low`` within the ankle bound, ``medium`` needing the hip,
+    ``medium-high`` a step, ``high`` more than one step or beyond recovery.
+    """
+    out = {}
+    for level, impulse in level_impulses(gait, angle_deg).items():
+        dv = impulse / mass
+        bands = {t: band(dv, entry["analytic"]) for t, entry in per_phase.items()}
+        counts = {name: sum(b == name for b in bands.values()) for name in (*BANDS, "beyond")}
+        out[level] = {"impulse_ns": impulse, "dv_mps": dv, "band_per_phase": bands, "phases_per_band": counts}
+    return out
+
+
 def boundary(gait: str = "normal", angle_deg: float = 0.0, phases: int = 8, workers: int = 2) -> dict:
     mass = robot.geometry().mass
     times = push_times(gait, phases)
@@ -113,4 +145,5 @@ def boundary(gait: str = "normal", angle_deg: float = 0.0, phases: int = 8, work
         "measured": measured,
         "ratio_to_step1": {s: (measured[s] / analytic["step1"] if analytic["step1"] > 0 else None) for s in measured},
         "per_phase": per_phase,
+        "levels": level_calibration(gait, per_phase, mass, angle_deg),
     }

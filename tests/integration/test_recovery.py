@@ -98,3 +98,8 @@ def test_boundary_command_prints_measured_next_to_analytic():
     assert b["analytic"]["ankle"] < b["analytic"]["hip"] < b["analytic"]["step1"] < b["analytic"]["step_inf"]
     assert all(v > 0.05 for v in b["measured"].values())  # every controller survives a small push
     assert len(b["per_phase"]) == 1
+    levels = b["levels"]
+    assert list(levels) == ["low", "medium", "medium-high", "high"]
+    dvs = [levels[k]["dv_mps"] for k in levels]
+    assert dvs == sorted(dvs) and dvs[0] > 0.05  # the ball levels grow
+    assert all(sum(v["phases_per_band"].values()) == 1 for v in levels.values())

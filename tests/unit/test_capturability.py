@@ -96,3 +96,14 @@ def test_strategy_sets():
     assert strategies_allowed("ankle") == {"ankle"}
     assert strategies_allowed("ankle+hip") == {"ankle", "hip"}
     assert strategies_allowed("ankle+hip+step") == {"ankle", "hip", "step"}
+
+
+def test_band_names_the_weakest_strategy_whose_bound_covers_the_push():
+    from pushlab.boundary import band
+
+    analytic = {"ankle": 0.1, "hip": 0.2, "step1": 0.4, "step_inf": 0.6}
+    assert band(0.05, analytic) == "ankle"
+    assert band(0.15, analytic) == "hip"
+    assert band(0.2, analytic) == "hip"
+    assert band(0.5, analytic) == "step_inf"
+    assert band(0.7, analytic) == "beyond"
