@@ -24,7 +24,7 @@ from pushlab.world import PushSpec
 FIRST_PUSH_S = 2.0  # the walk is established by then
 STEPS = 12
 MAX_IMPULSE_NS = 30.0
-BISECTION_ITERATIONS = 6
+BISECTION_ITERATIONS = 7
 
 
 @dataclass(frozen=True)
