@@ -212,6 +212,7 @@ class WalkingController:
         self._push_dir = np.zeros(2)  # capture-point error direction when the push was decided
         self._vel_before = np.zeros(2)
         self.predicted_levels: list[tuple[float, float, str]] = []  # (t, impact m/s, level)
+        self._touchdown_n = TOUCHDOWN_FRACTION * self.geo.mass * GRAVITY  # a sole carrying this has landed
         self._yaw_cmd = {leg: 0.0 for leg in robot.LEGS}  # hip yaw offsets of the heading control
         self._yaw_liftoff = {leg: 0.0 for leg in robot.LEGS}  # ... when the leg lifted off
 
@@ -283,6 +284,7 @@ class WalkingController:
         ph = self.plan.phases[self._phase_index]
         left, right = self.feet["left"].copy(), self.feet["right"].copy()
         support = "double"
+        hor = 0.0  # swing progress (single support)
         if ph.kind == "single":
             support = ph.stance
             hor, height = swing_profile((t + self.dt - ph.t0) / ph.duration)
@@ -294,9 +296,6 @@ class WalkingController:
             else:
                 left = swing
 
-        swing_progress = 0.0
-        if ph.kind == "single":
-            swing_progress = hor
         share_left = self._left_share(support, ref_now)
         fb = None
         if self.opt.stabilize:
@@ -334,7 +333,7 @@ class WalkingController:
                 if support in ("double", leg):
                     q_des[s0 + HIP_ROLL] += trunk_gain * roll
                     q_des[s0 + HIP_PITCH] += trunk_gain * pitch
-            self._heading(state, support, swing_progress, q_des)
+            self._heading(state, support, hor, q_des)
 
         if self._strategy != "walk" and self.opt.ankle_cp_gain != 0.0:
             # the paper's ankle strategy, delta_theta_ankle = x_ankle: a pitch / roll bias from the
@@ -495,20 +494,24 @@ class WalkingController:
         if self.opt.push_level_policy is not None:
             self._decide_by_level(t, state, xi_err, direction)
             return
-        reach = self._ankle_reach(direction)
-        torque = self._hip_torque_limit(state)
-        hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
+        ankle, torque, hip_extra = self._capacities(state, direction)
         # decided on two soles: decide again when the stance narrows to one
         self._redecide_in_single = self.opt.redecide and self.plan.phases[self._phase_index].kind == "double"
-        if err <= ANKLE_USE * reach or self.allowed == {"ankle"}:
+        if err <= ankle or self.allowed == {"ankle"}:
             return
-        if "step" in self.allowed and err > ANKLE_USE * reach + hip_extra + self.opt.step_margin:
+        if "step" in self.allowed and err > ankle + hip_extra + self.opt.step_margin:
             if "hip" not in self.allowed or self.opt.step_recheck_s <= 0.0:
                 self._capture_step(t, state, xi_err)
                 return
             self._step_check_at = t + self.opt.step_recheck_s  # escalate only if the hip falls short
         if "hip" in self.allowed:
-            self._start_hip(t, direction, err - ANKLE_USE * reach, torque)
+            self._start_hip(t, direction, err - ankle, torque)
+
+    def _capacities(self, state: RobotState, direction: np.ndarray) -> tuple[float, float, float]:
+        """(capture-point error the ankles are trusted with, hip torque limit, what the hip adds)."""
+        torque = self._hip_torque_limit(state)
+        hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
+        return ANKLE_USE * self._ankle_reach(direction), torque, hip_extra
 
     def _start_hip(self, t: float, direction: np.ndarray, need: float, torque: float) -> None:
         tau, t1 = hip_plan(self.omega, need, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
@@ -524,11 +527,9 @@ class WalkingController:
         direction = xi_err / err
         if float(np.dot(direction, self._push_dir)) < math.cos(math.radians(REDECIDE_CONE_DEG)):
             return  # only an error along the push is the push's; the rest is the walk's to absorb
-        reach = ANKLE_USE * self._ankle_reach(direction)
-        torque = self._hip_torque_limit(state)
-        hip_extra = 0.0
-        if "hip" in self.allowed and not self.hip.active:
-            hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
+        reach, torque, hip_extra = self._capacities(state, direction)
+        if "hip" not in self.allowed or self.hip.active:
+            hip_extra = 0.0  # the hip is spent or not allowed
         step_left = self.recovery_steps < MAX_RECOVERY_STEPS
         if "step" in self.allowed and step_left and err > reach + hip_extra + self.opt.step_margin:
             self._capture_step(t, state, xi_err)
@@ -638,7 +639,7 @@ class WalkingController:
         if not self.opt.anchor_feet:
             return
         for i, leg in enumerate(robot.LEGS):
-            if state.foot_force[i] > TOUCHDOWN_FRACTION * self.geo.mass * GRAVITY:
+            if state.foot_force[i] > self._touchdown_n:
                 self.feet[leg][:2] = state.foot_pos[i][:2]
 
     def _early_touchdown(self, t: float, state: RobotState) -> None:
@@ -648,7 +649,7 @@ class WalkingController:
         if ph.kind != "single" or not recovering or t - ph.t0 < 0.4 * ph.duration or t >= ph.t1:
             return
         leg = other(ph.stance)
-        if state.foot_force[robot.LEGS.index(leg)] < TOUCHDOWN_FRACTION * self.geo.mass * GRAVITY:
+        if state.foot_force[robot.LEGS.index(leg)] < self._touchdown_n:
             return
         landed = np.asarray(state.foot_pos[robot.LEGS.index(leg)][:2], dtype=float)
         self._anchor_feet(state)
