@@ -83,8 +83,8 @@ class HipStrategy:
     """
 
     kp_min: float = 150.0
-    kp_step: float = 8.0  # additive and multiplicative stiffness steps per tick (about 0.15 s to the top)
-    kp_growth: float = 1.12
+    kp_step: float = 8.0  # additive and multiplicative stiffness steps per tick (about 0.08 s to the top)
+    kp_growth: float = 1.25
     kp_max: float = 5000.0
     t_start: float = math.nan
     t1: float = 0.0

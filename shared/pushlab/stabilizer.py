@@ -57,6 +57,7 @@ class Stabilizer:
         share_left: float,
         double_support: bool,
         force_gain_scale: float = 1.0,
+        ankle_gain_double: float | None = None,
     ) -> StabilizerOutput:
         g, dt = self.gains, self.dt
         for i, leg in enumerate(LEGS):
@@ -65,7 +66,9 @@ class Stabilizer:
             dp, dr = -self.pitch[leg] / g.ankle_leak_s, -self.roll[leg] / g.ankle_leak_s
             if ref is not None and cop is not None:
                 ex, ey = ref[0] - cop[0], ref[1] - cop[1]
-                k = g.ankle_damping if double_support else g.ankle_damping_single
+                k = g.ankle_damping_single
+                if double_support:
+                    k = g.ankle_damping if ankle_gain_double is None else ankle_gain_double
                 dp += k * ex  # toe down moves the CoP forward
                 dr -= k * ey  # right edge down moves the CoP to the right
             self.pitch[leg] = _clip(self.pitch[leg] + dp * dt, g.ankle_limit_rad)

@@ -96,11 +96,16 @@ class WalkingOptions:
     recovery_force_gain: float = 3.0
     #: a strategy chosen in double support is chosen again when single support begins
     redecide: bool = True
+    #: ankle strategy in double support: while recovering, each loaded sole's CoP is driven
+    #: toward its centre (rad/s of ankle angle per m of CoP error; 0: off, as in unpushed walking),
+    #: so a sole that landed on its toe or edge lays flat instead of rolling the body over it
+    recovery_ds_ankle: float = 1.0
     #: re-plans (capture steps, their landing) start from the measured positions of loaded soles
     anchor_feet: bool = True
     #: a recovery swing that touches the floor early lands there and then
     early_touchdown: bool = True
-    #: ... and so does a planned step's swing while recovering from a push
+    #: ... and so does a planned step's swing while recovering from a push (a re-plan of the
+    #: footsteps: part of the step strategy, so only with ``step`` in the set)
     early_touchdown_walking: bool = True
     #: when set, the predicted push level picks the strategy instead of the analytic bounds:
     #: called with the sensed impact (horizontal COM velocity change over the push, m/s), it
@@ -300,10 +305,16 @@ class WalkingController:
         fb = None
         if self.opt.stabilize:
             cop_ref = {leg: (ref_now if support == leg else None) for leg in robot.LEGS}
+            recovering = t < self._recover_until
+            ds_gain = None
+            if recovering and support == "double" and self.opt.recovery_ds_ankle > 0.0:
+                cop_ref = {leg: self.feet[leg][:2] for leg in robot.LEGS}
+                ds_gain = self.opt.recovery_ds_ankle
             # recovering, the weight must follow the plan between the soles faster (a capture step
             # lands on a stiff leg and would otherwise carry the whole weight at once)
-            scale = self.opt.recovery_force_gain if t < self._recover_until else 1.0
-            fb = self.stab.update(state.foot_cop, state.foot_force, cop_ref, share_left, support == "double", scale)
+            scale = self.opt.recovery_force_gain if recovering else 1.0
+            fb = self.stab.update(state.foot_cop, state.foot_force, cop_ref, share_left, support == "double", scale,
+                                  ds_gain)
             left[2] += fb.foot_dz["left"]
             right[2] += fb.foot_dz["right"]
 
@@ -645,7 +656,8 @@ class WalkingController:
     def _early_touchdown(self, t: float, state: RobotState) -> None:
         """A recovery swing that meets the floor early lands there and then (no driving it in)."""
         ph = self.plan.phases[self._phase_index]
-        recovering = ph.recovery or (self.opt.early_touchdown_walking and t < self._recover_until)
+        walking_step = self.opt.early_touchdown_walking and "step" in self.allowed and t < self._recover_until
+        recovering = ph.recovery or walking_step
         if ph.kind != "single" or not recovering or t - ph.t0 < 0.4 * ph.duration or t >= ph.t1:
             return
         leg = other(ph.stance)

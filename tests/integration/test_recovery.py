@@ -47,8 +47,9 @@ def test_a_large_push_makes_the_step_strategy_insert_a_step():
     assert max(r.log["recovery_steps"]) == p["steps_taken"]
 
 
-def _push(strategies: str, level: str, t: float, gait: str = "normal") -> dict:
-    cfg = EpisodeConfig(gait=gait, steps=12, strategies=strategies, pushes=[PushSpec(level, t, 0.0)])
+def _push(strategies: str, level: str, t: float, gait: str = "normal", impulse_ns: float | None = None) -> dict:
+    push = PushSpec(level, t, 0.0, impulse_ns=impulse_ns)
+    cfg = EpisodeConfig(gait=gait, steps=12, strategies=strategies, pushes=[push])
     return run_episode(cfg).summary()["pushes"][0]
 
 
@@ -59,15 +60,19 @@ def test_the_ankles_alone_save_a_medium_push_that_topples_the_bare_walk():
     assert p["recovered"] and p["strategy"] == "ankle"
 
 
-def test_the_hip_saves_a_medium_high_push_the_ankles_cannot():
-    assert not _push("ankle", "medium-high", 2.0)["recovered"]
-    p = _push("ankle+hip", "medium-high", 2.0)
+def test_the_hip_saves_a_push_the_ankles_cannot():
+    # 13.5 N s (0.43 m/s) early in single support: the ankles fall from 13 N s on, with the hip
+    # the walk takes up to 14 N s (measured on a 0.5 N s grid)
+    assert not _push("ankle", "impulse", 2.6, impulse_ns=13.5)["recovered"]
+    p = _push("ankle+hip", "impulse", 2.6, impulse_ns=13.5)
     assert p["recovered"] and p["strategy"] == "hip" and p["steps_taken"] == 0
 
 
-def test_a_capture_step_saves_a_medium_high_push_ankles_and_hip_cannot():
-    assert not _push("ankle+hip", "medium-high", 3.4)["recovered"]
-    p = _push("ankle+hip+step", "medium-high", 3.4)
+def test_a_capture_step_saves_a_push_ankles_and_hip_cannot():
+    # 16 N s (0.51 m/s) early in single support: ankles and hip fall from 15 N s on, a step
+    # takes 15 - 17 N s
+    assert not _push("ankle+hip", "impulse", 3.4, impulse_ns=16.0)["recovered"]
+    p = _push("ankle+hip+step", "impulse", 3.4, impulse_ns=16.0)
     assert p["recovered"] and p["strategy"] == "step" and p["steps_taken"] >= 1
 
 
