@@ -6,8 +6,8 @@
   servo plans the ZMP shift inside the sole that brings the capture point back (the ankle torque
   that realises it is the paper's delta_theta_ankle bias, through the joint servos).
 - Hip strategy: the paper's bang-bang hip torque Z_hip = tau a(w) - 2 tau a(w - T1) + tau a(w - T2),
-  T2 = 2 T1, about the push's horizontal axis, then the paper's Algorithm 1 hip stiffness
-  controller brings the trunk back upright.
+  T2 = 2 T1, about the pitch axis against the push's forward component, then the paper's
+  Algorithm 1 hip stiffness controller brings the trunk back upright.
 - Step strategy: a step inserted at the predicted capture point (any phase, no leg crossing),
   repeated while one step is not enough.
 """
@@ -95,11 +95,12 @@ class HipStrategy:
 
     def start(self, t: float, direction: np.ndarray, torque: float, t1: float) -> None:
         self.t_start, self.t1, self.active = t, t1, True
-        # Throw the trunk back against the push (about -y for a forward push, +x for a leftward
-        # one): with stiff ankles the hip torque reaches the floor through the stance sole, and the
-        # trunk's mass moves back over the feet. Measured on this robot: the opposite sign (leaning
-        # into the push) lets the capture point run further.
-        self.torque = -torque * np.array([-direction[1], direction[0]])
+        # Throw the trunk back against the push's forward component (about -y for a forward
+        # push): with stiff ankles the hip torque reaches the floor through the stance sole, and
+        # the trunk's mass moves back over the feet. Measured on this robot: the opposite sign
+        # (leaning into the push) lets the capture point run further, and rolling the trunk
+        # against a sideways component too lowered the lateral boundary (0.20 against 0.22 m/s).
+        self.torque = np.array([0.0, -torque * direction[0]])
         self.kp = self.kp_min
         self.target_offset = np.zeros(2)
 

@@ -522,7 +522,8 @@ class WalkingController:
         """(capture-point error the ankles are trusted with, hip torque limit, what the hip adds)."""
         torque = self._hip_torque_limit(state)
         hip_extra, _ = hip_capacity(self.omega, torque, self.geo.trunk_inertia_pitch, self.geo.mass)
-        return ANKLE_USE * self._ankle_reach(direction), torque, hip_extra
+        # the hip acts against the push's forward component only
+        return ANKLE_USE * self._ankle_reach(direction), torque, hip_extra * abs(float(direction[0]))
 
     def _start_hip(self, t: float, direction: np.ndarray, need: float, torque: float) -> None:
         tau, t1 = hip_plan(self.omega, need, torque, self.geo.trunk_inertia_pitch, self.geo.mass)

@@ -63,6 +63,14 @@ def test_hip_bang_bang_follows_the_papers_z_hip():
     assert abs(first[1]) == pytest.approx(100.0) and first[0] == pytest.approx(0.0)  # a sagittal push: pitch only
 
 
+def test_hip_acts_against_the_forward_component_of_the_push_only():
+    hip = HipStrategy()
+    hip.start(0.0, np.array([0.0, 1.0]), torque=100.0, t1=0.05)
+    assert np.allclose(hip.trunk_torque(0.01), 0.0)  # sideways: no trunk roll
+    hip.start(0.0, np.array([math.sqrt(0.5), math.sqrt(0.5)]), torque=100.0, t1=0.05)
+    assert np.allclose(hip.trunk_torque(0.01), [0.0, -100.0 * math.sqrt(0.5)])
+
+
 def test_algorithm1_stiffness_ramps_up_then_resets():
     hip = HipStrategy()
     hip.start(0.0, np.array([1.0, 0.0]), torque=100.0, t1=0.05)
