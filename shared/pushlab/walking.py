@@ -275,7 +275,7 @@ class WalkingController:
         xi_ref = pattern[:, 0] + pattern[:, 1] / self.omega
         self._xi_err = xi_meas - xi_ref
         if self.allowed:
-            self._recovery_tick(t, state, xi_meas, self._xi_err, pattern[:, 2])
+            self._recovery_tick(t, state, self._xi_err, pattern[:, 2])
 
         k = self.k
         n = self.gains.horizon
@@ -444,14 +444,14 @@ class WalkingController:
         self._com_cmd_prev += delta
         self._rebuild_reference()
 
-    def _recovery_tick(self, t: float, state: RobotState, xi: np.ndarray, xi_err: np.ndarray, acc_ref: np.ndarray):
+    def _recovery_tick(self, t: float, state: RobotState, xi_err: np.ndarray, acc_ref: np.ndarray):
         vel = np.asarray(state.com_vel[:2])
         try:
-            self._tick_recovery(t, state, xi, xi_err, acc_ref)
+            self._tick_recovery(t, state, xi_err, acc_ref)
         finally:
             self._vel_prev = vel
 
-    def _tick_recovery(self, t: float, state: RobotState, xi: np.ndarray, xi_err: np.ndarray, acc_ref: np.ndarray):
+    def _tick_recovery(self, t: float, state: RobotState, xi_err: np.ndarray, acc_ref: np.ndarray):
         accel_h = horizontal_accel(state.base_quat, state.accel)
         # while recovering, landing impacts would read as pushes: the landing check takes over
         if t >= self._recover_until and self.detector.update(t, accel_h, acc_ref, xi_err):
@@ -462,7 +462,7 @@ class WalkingController:
             jump = float(np.hypot(*(accel_h - acc_ref)))
             if jump < 0.5 * self.detector.accel_threshold or t - self._pending_since >= DECIDE_AFTER_S:
                 self._pending_since = None
-                self._decide(t, state, xi, xi_err)
+                self._decide(t, state, xi_err)
         elif self._step_check_at is not None and t >= self._step_check_at:
             self._step_check_at = None
             err = float(np.hypot(*xi_err))
@@ -495,7 +495,7 @@ class WalkingController:
         poly = support_polygon(soles, g.sole_half_length, g.sole_half_width, SAFE_MARGIN_M)
         return ray_exit_distance(poly, self.zmp_ref[k], direction)
 
-    def _decide(self, t: float, state: RobotState, xi: np.ndarray, xi_err: np.ndarray) -> None:
+    def _decide(self, t: float, state: RobotState, xi_err: np.ndarray) -> None:
         """Choose the strategy once the push is over: ankle, ankle + hip, or a capture step."""
         err = float(np.hypot(*xi_err))
         if err < 1e-6:
@@ -661,10 +661,10 @@ class WalkingController:
         recovering = ph.recovery or walking_step
         if ph.kind != "single" or not recovering or t - ph.t0 < 0.4 * ph.duration or t >= ph.t1:
             return
-        leg = other(ph.stance)
-        if state.foot_force[robot.LEGS.index(leg)] < self._touchdown_n:
+        i = robot.LEGS.index(other(ph.stance))
+        if state.foot_force[i] < self._touchdown_n:
             return
-        landed = np.asarray(state.foot_pos[robot.LEGS.index(leg)][:2], dtype=float)
+        landed = np.asarray(state.foot_pos[i][:2], dtype=float)
         self._anchor_feet(state)
         stance_xy = self.feet[ph.stance][:2].copy()
         swing_phase = Phase("single", ph.t0, t, stance_xy, stance_xy.copy(), stance=ph.stance, swing_from=ph.swing_from,
