@@ -13,8 +13,8 @@ import sys
 import urllib.error
 import urllib.request
 
-from pushlab import keys
-from pushlab.zenoh_config import ZenohOptions, add_zenoh_args, build_config
+from pushlab.transport import keys
+from pushlab.transport.zenoh_config import ZenohOptions, add_zenoh_args, build_config
 
 ROLES = (keys.ROLE_SIM, keys.ROLE_CONTROLLER, keys.ROLE_ROUTER, "recorder")
 

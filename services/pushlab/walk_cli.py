@@ -14,7 +14,7 @@ PUSH_RE = re.compile(r"^(?P<level>[a-z-]+)@(?P<t>[0-9.]+)(?::(?P<angle>-?[0-9.]+
 
 def parse_push(text: str):
     """``LEVEL@T_SECONDS[:ANGLE_DEG]`` -> PushSpec."""
-    from pushlab.world import PushSpec
+    from pushlab.world.physics import PushSpec
 
     m = PUSH_RE.match(text)
     if not m or m["level"] not in PUSH_LEVEL_NAMES:
@@ -25,7 +25,7 @@ def parse_push(text: str):
 
 
 def add_episode_arguments(p: argparse.ArgumentParser) -> None:
-    from pushlab.episode import STRATEGY_SETS
+    from pushlab.episode.runner import STRATEGY_SETS
 
     p.add_argument("--gait", choices=GAIT_NAMES, default="normal")
     p.add_argument("--steps", type=int, default=10)
@@ -61,7 +61,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
 
 
 def config_from_args(args: argparse.Namespace):
-    from pushlab.episode import EpisodeConfig
+    from pushlab.episode.runner import EpisodeConfig
 
     return EpisodeConfig(
         gait=args.gait,
@@ -88,7 +88,7 @@ def _walk(args: argparse.Namespace) -> int:
 
         summary = run_via_zenoh(cfg)
     else:
-        from pushlab.episode import run_episode
+        from pushlab.episode.runner import run_episode
 
         policy = None
         if args.strategy_from_classifier:
@@ -129,7 +129,7 @@ def format_summary(s: dict) -> str:
 
 
 def _boundary(args: argparse.Namespace) -> int:
-    from pushlab.boundary import boundary
+    from pushlab.analysis.boundary import boundary
 
     if args.phases < 1:
         print("pushlab boundary: --phases must be >= 1", file=sys.stderr)
@@ -154,8 +154,8 @@ def compare_strategy_choice(models: str, gait: str = "normal", steps: int = 12) 
     """Recovered pushes (each level at five phases, from behind) with each strategy choice."""
     from pushlab.classifier.policy import push_level_policy
     from pushlab.config import PUSH_LEVEL_NAMES
-    from pushlab.episode import Episode, EpisodeConfig
-    from pushlab.world import PushSpec
+    from pushlab.episode.runner import Episode, EpisodeConfig
+    from pushlab.world.physics import PushSpec
 
     policy = push_level_policy(models)
     out: dict = {"gait": gait, "model_id": policy.model_id, "analytic": {}, "classifier": {}, "predicted": {}}

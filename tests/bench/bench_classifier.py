@@ -122,7 +122,7 @@ def _generate(out: Path, kind: str, trials: int, seed: int, workers: int) -> dic
 
 
 def _free_port() -> int:
-    from pushlab.zenoh_config import free_port
+    from pushlab.transport.zenoh_config import free_port
 
     return free_port()
 
@@ -146,7 +146,7 @@ def _wait_ready(port: int, proc: subprocess.Popen, timeout: float = 60.0) -> Non
 def _zenoh_rtt(zport: int, body: bytes, n: int = 300) -> dict:
     import zenoh
 
-    from pushlab.zenoh_config import ZenohOptions, build_config, loopback_endpoint
+    from pushlab.transport.zenoh_config import ZenohOptions, build_config, loopback_endpoint
 
     conf = build_config(ZenohOptions(mode="peer", connect=[loopback_endpoint(zport)]))
     lat = []
@@ -161,11 +161,11 @@ def _zenoh_rtt(zport: int, body: bytes, n: int = 300) -> dict:
 
 
 def _episode_split(models: Path, row: dict, n: int = 30) -> tuple[dict, bytes, object]:
-    from pushlab import features as F
-    from pushlab.classifier import codec
+    from pushlab.analysis import features as F
+    from pushlab.analysis.dataset.schema import row_to_jsonable
+    from pushlab.analysis.model_store import ModelStore
     from pushlab.classifier.registry import ModelRegistry
-    from pushlab.classifier.store import ModelStore
-    from pushlab.dataset.schema import row_to_jsonable
+    from pushlab.transport import codec
 
     reg = ModelRegistry(ModelStore(models))
     reg.reload()
@@ -189,7 +189,7 @@ def _episode_split(models: Path, row: dict, n: int = 30) -> tuple[dict, bytes, o
 
 
 def main() -> dict:
-    from pushlab.dataset.store import read_rows
+    from pushlab.analysis.dataset.store import read_rows
 
     result: dict = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),

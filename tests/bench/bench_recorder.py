@@ -66,15 +66,15 @@ def _per_tick(phases: dict) -> dict:
 def over_zenoh(tmp: Path) -> dict:
     import zenoh
 
-    from pushlab import keys
     from pushlab.config import CONTROL_HZ
     from pushlab.demo.scenario import ROBOT, scenario
     from pushlab.demo.stack import DemoStack
     from pushlab.recorder import layout as L
     from pushlab.recorder.readback import entity_rows
     from pushlab.sim.local import wait_for_tokens
-    from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
-    from pushlab.zenoh_loop import Inbox
+    from pushlab.transport import keys
+    from pushlab.transport.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
+    from pushlab.transport.zenoh_loop import Inbox
 
     episodes = scenario(LEVELS, STEPS, crouch=True)
     out = tmp / "recordings"
@@ -128,7 +128,7 @@ def over_zenoh(tmp: Path) -> dict:
 
 
 def core_alone(tmp: Path) -> dict:
-    from pushlab.episode import EpisodeConfig, PushSpec
+    from pushlab.episode.runner import EpisodeConfig, PushSpec
     from pushlab.recorder.core import RecorderCore
     from pushlab.recorder.model import shipped
     from pushlab.recorder.replay import episode_events
@@ -155,15 +155,15 @@ def paced(tmp: Path, rates: tuple[int, ...] = (1000, 2000, 4000, 8000), tick_cc:
     the sim publishes them today (a full queue anywhere on the way drops), or ``block``."""
     import zenoh
 
-    from pushlab import keys
     from pushlab.config import CONTROL_HZ
     from pushlab.demo.stack import wait_ready
-    from pushlab.episode import EpisodeConfig, PushSpec
+    from pushlab.episode.runner import EpisodeConfig, PushSpec
     from pushlab.recorder import layout as L
     from pushlab.recorder.readback import entity_rows
     from pushlab.recorder.replay import episode_events
     from pushlab.sim.local import Service
-    from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
+    from pushlab.transport import keys
+    from pushlab.transport.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
 
     tmp.mkdir(parents=True, exist_ok=True)
     cfg = EpisodeConfig(gait="normal", steps=STEPS, pushes=[PushSpec("low", 2.5)])

@@ -16,7 +16,7 @@ from datetime import UTC, datetime
 import mujoco
 import numpy as np
 
-from pushlab.episode import Episode, EpisodeConfig, run_episode
+from pushlab.episode.runner import Episode, EpisodeConfig, run_episode
 
 
 def split(cfg: EpisodeConfig) -> dict:

@@ -53,7 +53,7 @@ def _machine() -> dict:
 def _session(endpoint: str):
     import zenoh
 
-    from pushlab.zenoh_config import ZenohOptions, build_config
+    from pushlab.transport.zenoh_config import ZenohOptions, build_config
 
     return zenoh.open(build_config(ZenohOptions(connect=[endpoint])))
 
@@ -109,7 +109,7 @@ def raw_pingpong(endpoint: str, ping_size: int, reply_size: int) -> dict:
 
 def episode_states(cfg) -> list:
     """The states of an in-process episode, in order (what a lockstep sim would send)."""
-    from pushlab.episode import Episode
+    from pushlab.episode.runner import Episode
 
     ep = Episode(cfg)
     states = [ep.state]
@@ -119,8 +119,8 @@ def episode_states(cfg) -> list:
 
 
 def control_round_trip(endpoint: str, cfg, states: list, core: str = "walking") -> dict:
-    from pushlab import keys, messages
     from pushlab.sim.local import Service, wait_for_tokens
+    from pushlab.transport import keys, messages
 
     ctl = Service(f"bench-controller-{core}",
                   ["controller", "--robot", "bench", "--core", core, "--connect", endpoint])
@@ -153,7 +153,7 @@ def control_round_trip(endpoint: str, cfg, states: list, core: str = "walking") 
 # ----------------------------------------------------------------------------- lockstep RTF
 
 def lockstep(cfg) -> dict:
-    from pushlab.episode import run_episode
+    from pushlab.episode.runner import run_episode
     from pushlab.sim.local import run_via_zenoh
 
     a = run_episode(cfg).summary()
@@ -170,11 +170,11 @@ def lockstep(cfg) -> dict:
 
 
 def main() -> None:
-    from pushlab import messages
-    from pushlab.episode import EpisodeConfig, make_controller
+    from pushlab.episode.runner import EpisodeConfig, make_controller
     from pushlab.sim.local import Service
-    from pushlab.world import PushSpec
-    from pushlab.zenoh_config import free_port, loopback_endpoint
+    from pushlab.transport import messages
+    from pushlab.transport.zenoh_config import free_port, loopback_endpoint
+    from pushlab.world.physics import PushSpec
 
     cfg = EpisodeConfig(gait="normal", steps=STEPS, pushes=[PushSpec("medium", 1.5)])
     states = episode_states(cfg)

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import pytest
 
-from pushlab import keys
 from pushlab.config import CONTROL_HZ
 from pushlab.recorder import layout as L
 from pushlab.recorder.readback import column, entity_rows, timelines
 from pushlab.robot import JOINT_NAMES
+from pushlab.transport import keys
 
 pytestmark = pytest.mark.timeout(240)
 R = "walker"

@@ -14,11 +14,11 @@ import httpx
 import numpy as np
 import pytest
 
+from pushlab.analysis.dataset.generate import generate
+from pushlab.analysis.dataset.schema import LABEL_COLUMNS, row_to_jsonable
+from pushlab.analysis.dataset.store import read_rows
 from pushlab.classifier.client import ClassifierError, query
-from pushlab.dataset.generate import generate
-from pushlab.dataset.schema import LABEL_COLUMNS, row_to_jsonable
-from pushlab.dataset.store import read_rows
-from pushlab.zenoh_config import free_port, loopback_endpoint
+from pushlab.transport.zenoh_config import free_port, loopback_endpoint
 
 PUSHLAB = [sys.executable, "-m", "pushlab.cli"]
 GAIT_TRAIN, GAIT_TEST = 20, 10
@@ -199,7 +199,7 @@ def gait_ready(server, data):
 def test_zenoh_queryable_answers_like_rest(server, data, gait_ready):
     import zenoh
 
-    from pushlab.zenoh_config import ZenohOptions, build_config
+    from pushlab.transport.zenoh_config import ZenohOptions, build_config
 
     rows = read_rows(data / "gait_test")[:3]
     body = {"episodes": [_sensed_only(x) for x in rows]}

@@ -11,10 +11,10 @@ import sys
 import numpy as np
 import pytest
 
-from pushlab.dataset.generate import generate
-from pushlab.dataset.store import read_manifest, read_rows
-from pushlab.features import SENSED_FLOAT_COLUMNS
-from pushlab.support import REGIONS
+from pushlab.analysis.dataset.generate import generate
+from pushlab.analysis.dataset.store import read_manifest, read_rows
+from pushlab.analysis.features import SENSED_FLOAT_COLUMNS
+from pushlab.world.support import REGIONS
 
 N = 4
 

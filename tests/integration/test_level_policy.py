@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from pushlab.classifier.model import Model
+from pushlab.analysis.model import Model
+from pushlab.analysis.model_store import ModelStore
 from pushlab.classifier.policy import push_level_policy
-from pushlab.classifier.store import ModelStore
 from pushlab.config import PUSH_LEVEL_NAMES
-from pushlab.episode import Episode, EpisodeConfig
-from pushlab.world import PushSpec
+from pushlab.episode.runner import Episode, EpisodeConfig
+from pushlab.world.physics import PushSpec
 
 
 def _impact_model(**kw) -> Model:

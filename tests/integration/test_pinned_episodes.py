@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from pushlab.episode import EpisodeConfig, run_episode
+from pushlab.episode.runner import EpisodeConfig, run_episode
 
 PINS = json.loads((Path(__file__).parents[1] / "data" / "pinned_episodes.json").read_text())
 IN_PROCESS = {k: v for k, v in PINS.items() if not v.get("via_zenoh")}

@@ -7,10 +7,10 @@ import sys
 import numpy as np
 import pytest
 
-from pushlab.boundary import push_times
+from pushlab.analysis.boundary import push_times
 from pushlab.config import GAIT_NAMES
-from pushlab.episode import Episode, EpisodeConfig, run_episode
-from pushlab.world import PushSpec
+from pushlab.episode.runner import Episode, EpisodeConfig, run_episode
+from pushlab.world.physics import PushSpec
 
 
 @pytest.mark.parametrize("gait", GAIT_NAMES)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from pushlab.config import BALL_MASS_KG, GAIT_NAMES
-from pushlab.episode import Episode, EpisodeConfig, run_episode
-from pushlab.world import PushSpec
+from pushlab.episode.runner import Episode, EpisodeConfig, run_episode
+from pushlab.world.physics import PushSpec
 
 WALK_STEPS = 30
 

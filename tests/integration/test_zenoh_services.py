@@ -79,7 +79,7 @@ def test_lockstep_pushed_episode_matches_in_process_and_streams_are_documented(s
         if k != "wall_time_s":
             assert summary[k] == v, k
     assert set(summary) >= WALK_FIELDS
-    assert summary["schema"] == "pushlab.episode/1" and summary["robot"] == R
+    assert summary["schema"] == "pushlab.episode.runner/1" and summary["robot"] == R
     assert summary["clock"] == "lockstep" and summary["deadline_misses"] == 0
     assert summary["end_reason"] == "done" and summary["handovers"] == 0
     assert summary["pushes"] and summary["pushes"][0]["level"] == "medium"

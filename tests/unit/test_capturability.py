@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from pushlab.capturability import (
+from pushlab.config import GRAVITY
+from pushlab.control.recovery.capturability import (
     MAX_STEP_LATERAL_M,
     MAX_STEP_LENGTH_M,
     bounds,
@@ -14,8 +15,7 @@ from pushlab.capturability import (
     hip_t1_for,
     step_distance,
 )
-from pushlab.config import GRAVITY
-from pushlab.recovery import MIN_LATERAL_GAP_M, HipStrategy, capture_step_target, strategies_allowed
+from pushlab.control.recovery.strategies import MIN_LATERAL_GAP_M, HipStrategy, capture_step_target, strategies_allowed
 
 OMEGA = math.sqrt(GRAVITY / 0.67)
 
@@ -107,7 +107,7 @@ def test_strategy_sets():
 
 
 def test_band_names_the_weakest_strategy_whose_bound_covers_the_push():
-    from pushlab.boundary import band
+    from pushlab.analysis.boundary import band
 
     analytic = {"ankle": 0.1, "hip": 0.2, "step1": 0.4, "step_inf": 0.6}
     assert band(0.05, analytic) == "ankle"

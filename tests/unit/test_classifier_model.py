@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
+from pushlab.analysis.mapping import confusion, hungarian_map
+from pushlab.analysis.model import Model
+from pushlab.analysis.model_store import ModelStore, latest_by_task
 from pushlab.classifier.classify import RequestError, classify
-from pushlab.classifier.mapping import confusion, hungarian_map
-from pushlab.classifier.model import Model
 from pushlab.classifier.registry import ModelRegistry
-from pushlab.classifier.store import ModelStore, latest_by_task
 
 
 def make_model(mid="gait-v001-abc", created="2026-01-01T00:00:00.000+00:00", task="gait") -> Model:
@@ -127,7 +127,7 @@ def test_single_vector_path_matches_numpy(tmp_path):
 
 
 def test_held_out_split_is_by_seed_and_stratified():
-    from pushlab.classifier.train import clustered_classes, split_by_seed
+    from pushlab.analysis.training import clustered_classes, split_by_seed
 
     rows = [{"seed": 100 - i, "push_level": ("low", "high")[i % 2]} for i in range(16)]
     s = split_by_seed(rows, "push_level", every=4)

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from pushlab import messages as m
 from pushlab.controller.dispatch import CORES_PER_ROBOT, Dispatcher
 from pushlab.controller.frames import shift_state, unshift_command
 from pushlab.state import JointCommand, RobotState
+from pushlab.transport import messages as m
 
 
 def _state(seq=0, x=0.0) -> RobotState:

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pushlab import features as F
-from pushlab.dataset import store
-from pushlab.dataset.conditions import draw_trials
-from pushlab.dataset.labels import region_label
-from pushlab.dataset.schema import FLOAT_TICK_COLUMNS, row_to_jsonable, tick_columns_from_log
+from pushlab.analysis import features as F
+from pushlab.analysis.dataset import store
+from pushlab.analysis.dataset.conditions import draw_trials
+from pushlab.analysis.dataset.labels import region_label
+from pushlab.analysis.dataset.schema import FLOAT_TICK_COLUMNS, row_to_jsonable, tick_columns_from_log
 
 T = 600
 DT = 1 / 200

@@ -9,13 +9,13 @@ import pytest
 from pushlab.demo.collect import EpisodeCollector
 from pushlab.demo.scenario import CROUCH_GAIT, scenario
 from pushlab.demo.table import render
-from pushlab.messages import encode, encode_command, encode_state, zmp_body
+from pushlab.transport.messages import encode, encode_command, encode_state, zmp_body
 
 
 @pytest.fixture(scope="module")
 def streamed():
     """An in-process episode, and the state / zmp / command messages a client would have seen."""
-    from pushlab.episode import Episode, EpisodeConfig, PushSpec
+    from pushlab.episode.runner import Episode, EpisodeConfig, PushSpec
 
     cfg = EpisodeConfig(gait="normal", steps=2, pushes=[PushSpec("low", 1.6)])
     ep = Episode(cfg)
@@ -50,7 +50,7 @@ def test_collected_log_equals_the_in_process_log(streamed):
 
 
 def test_row_is_a_classifier_episode(streamed):
-    from pushlab import features as F
+    from pushlab.analysis import features as F
 
     cfg, _, col = streamed
     row = col.row(cfg.gait, cfg.resolved_speed)

@@ -136,7 +136,7 @@ def test_sim_is_a_scalable_deployment_named_per_pod():
     assert sim["spec"]["replicas"] >= 2
     [c] = sim["spec"]["template"]["spec"]["containers"]
     assert c["args"][c["args"].index("--robot") + 1] == "$(POD_NAME)"
-    from pushlab.keys import check_robot_id
+    from pushlab.transport.keys import check_robot_id
 
     check_robot_id(PLACEHOLDERS["POD_NAME"])
 
@@ -225,7 +225,7 @@ def test_no_literal_addresses_but_loopback():
 def test_router_config_tls_and_access_control(tmp_path):
     """The router config with its certificates, on loopback: services talk, a viewer only listens."""
     zenoh = pytest.importorskip("zenoh")
-    from pushlab.zenoh_config import free_port
+    from pushlab.transport.zenoh_config import free_port
 
     certs = tmp_path / "tls"
     subprocess.run(["sh", str(DEPLOY / "zenoh" / "make-certs.sh"), str(certs), "localhost"], check=True,

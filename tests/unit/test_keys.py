@@ -2,7 +2,7 @@
 
 import pytest
 
-from pushlab import keys
+from pushlab.transport import keys
 
 
 def test_every_stream_key_is_under_the_robot():

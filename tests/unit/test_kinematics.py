@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pushlab import robot
-from pushlab.kinematics import UnreachableError, leg_fk, leg_ik, rot_x, rot_y, rot_z
+from pushlab.control.kinematics import UnreachableError, leg_fk, leg_ik, rot_x, rot_y, rot_z
 
 GEO = robot.geometry()
 

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from pushlab import messages as m
 from pushlab.robot import NUM_JOINTS
 from pushlab.state import JointCommand, RobotState
+from pushlab.transport import messages as m
 
 
 def _state(rng, seq=7) -> RobotState:

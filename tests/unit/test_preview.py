@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from pushlab.preview import PreviewController, preview_gains
+from pushlab.control.preview import PreviewController, preview_gains
 
 
 def test_preview_gains_decay_over_the_horizon():

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from pushlab import keys
 from pushlab.robot import JOINT_NAMES
+from pushlab.transport import keys
 
 pytest.importorskip("rerun")
 
@@ -27,7 +27,7 @@ R = "walker"
 
 @pytest.fixture(scope="module")
 def events() -> list[tuple[str, bytes]]:
-    from pushlab.episode import EpisodeConfig, PushSpec
+    from pushlab.episode.runner import EpisodeConfig, PushSpec
 
     cfg = EpisodeConfig(gait="normal", steps=2, pushes=[PushSpec("low", 1.6)])
     return list(episode_events(cfg, robot=R, episode="ep0000000001"))
@@ -170,7 +170,7 @@ def test_serve_grpc_streams_too_and_closes_promptly(tmp_path, events):
     import time
 
     from pushlab.recorder.service import grpc_hub
-    from pushlab.zenoh_config import free_port
+    from pushlab.transport.zenoh_config import free_port
 
     hub, url = grpc_hub(free_port())
     assert url.startswith("rerun+http://127.0.0.1:")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pushlab.stabilizer import Stabilizer, StabilizerGains
+from pushlab.control.stabilizer import Stabilizer, StabilizerGains
 
 DT = 0.005
 CENTRES = {"left": np.array([0.0, 0.09]), "right": np.array([0.0, -0.09])}

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from pushlab.zenoh_config import (
+from pushlab.transport.zenoh_config import (
     ZenohOptions,
     add_zenoh_args,
     build_config,

@@ -5,7 +5,7 @@ import signal
 import threading
 import time
 
-from pushlab.zenoh_loop import STOP, Inbox, stop_on_signals
+from pushlab.transport.zenoh_loop import STOP, Inbox, stop_on_signals
 
 
 def test_inbox_orders_events_and_times_out():

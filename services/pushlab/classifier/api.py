@@ -22,12 +22,12 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel
 
-from pushlab.classifier import codec
+from pushlab.analysis.features import TASKS
+from pushlab.analysis.model_store import ModelStore
 from pushlab.classifier.classify import RequestError, classify
 from pushlab.classifier.limits import DEFAULT_MAX_BODY, BodyLimit
 from pushlab.classifier.registry import ModelNotFound, ModelRegistry
-from pushlab.classifier.store import ModelStore
-from pushlab.features import TASKS
+from pushlab.transport import codec
 
 #: Requests with more episodes than this compute features off the event loop.
 INLINE_EPISODES = 1
@@ -189,7 +189,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @app.post("/v1/models", status_code=202, tags=["models"])
     async def train_model(req: TrainRequest) -> JSONResponse:
         """Start a training job in a worker process; poll ``/v1/jobs/{job_id}``."""
-        from pushlab.classifier.train import train_job
+        from pushlab.analysis.training import train_job
 
         for p in (req.dataset, req.test_dataset):
             if p is not None and not (Path(p) / "trials").is_dir():

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from pushlab import features as F
+from pushlab.analysis import features as F
 from pushlab.classifier.registry import ModelNotFound, ModelRegistry, NoModel
 
 SCHEMA = 1

@@ -43,14 +43,14 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
     s.add_argument("--models", default="models")
     s.add_argument("--max-body", type=int, default=16 * 1024 * 1024, help="bytes (413 past it)")
     s.add_argument("--no-zenoh", action="store_true", help="REST only")
-    from pushlab.zenoh_config import add_zenoh_args
+    from pushlab.transport.zenoh_config import add_zenoh_args
 
     add_zenoh_args(s)
     s.set_defaults(func=_serve)
 
 
 def _generate(args) -> int:
-    from pushlab.dataset.generate import generate
+    from pushlab.analysis.dataset.generate import generate
 
     m = generate(
         args.kind, args.out, args.trials, args.seed, args.workers, args.dask_scheduler,
@@ -65,7 +65,7 @@ def _generate(args) -> int:
 
 
 def _export(args) -> int:
-    from pushlab.dataset.store import export_csv
+    from pushlab.analysis.dataset.store import export_csv
 
     n = export_csv(args.dataset, args.out)
     print(json.dumps({"csv": args.out, "lines": n}) if args.json else f"{args.out}: {n} lines")
@@ -73,7 +73,7 @@ def _export(args) -> int:
 
 
 def _train(args) -> int:
-    from pushlab.classifier.train import train
+    from pushlab.analysis.training import train
 
     model, path = train(
         args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed, not args.no_record
@@ -103,7 +103,7 @@ def _serve(args) -> int:
 
     conf = None
     if not args.no_zenoh:
-        from pushlab.zenoh_config import ZenohOptions, build_config
+        from pushlab.transport.zenoh_config import ZenohOptions, build_config
 
         conf = build_config(ZenohOptions.from_args(args))
     app = create_app(Settings(models=args.models, max_body=args.max_body, zenoh_conf=conf))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from pushlab.keys import classifier_key
+from pushlab.transport.keys import classifier_key
 
 
 class ClassifierError(RuntimeError):

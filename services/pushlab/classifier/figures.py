@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushlab.classifier.model import Model
+from pushlab.analysis.model import Model
 
 APP_ID = "pushlab_classifier"
 PALETTE = np.array(

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 
-from pushlab.classifier.store import ModelStore, latest_by_task
+from pushlab.analysis.model_store import ModelStore, latest_by_task
 
 IMPACT_FEATURE = "impact_dv"
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import threading
 
-from pushlab.classifier.model import Model
-from pushlab.classifier.store import ModelStore, latest_by_task
+from pushlab.analysis.model import Model
+from pushlab.analysis.model_store import ModelStore, latest_by_task
 
 
 class ModelNotFound(KeyError):

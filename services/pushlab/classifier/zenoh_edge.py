@@ -6,11 +6,11 @@ import json
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from pushlab.classifier import codec
+from pushlab.analysis.features import TASKS
 from pushlab.classifier.classify import SCHEMA, RequestError, classify
 from pushlab.classifier.registry import ModelRegistry
-from pushlab.features import TASKS
-from pushlab.keys import classifier_key
+from pushlab.transport import codec
+from pushlab.transport.keys import classifier_key
 
 
 def _handler(task: str, registry: ModelRegistry, max_body: int):

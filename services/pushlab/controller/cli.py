@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from pushlab.zenoh_config import add_zenoh_args, robot_id
+from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
 
 
 def register(sub, serve_sub) -> None:  # noqa: ARG001
@@ -13,7 +13,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     g.add_argument("--robot", action="append", metavar="ID", type=robot_id, help="serve this robot (repeatable)")
     g.add_argument("--all", action="store_true", help="serve every robot on the network (default)")
     p.add_argument("--core", choices=("walking", "echo"), default="walking",
-                   help="controller core: walking (pushlab.episode.make_controller) or echo (a null core "
+                   help="controller core: walking (pushlab.episode.runner.make_controller) or echo (a null core "
                         "for transport benchmarks)")
     p.add_argument("--strategy-from-classifier", metavar="MODELS_DIR", default=None,
                    help="let a trained push model's predicted level choose the recovery strategy")
@@ -24,17 +24,17 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
 def _serve(args: argparse.Namespace) -> int:
     import logging
 
-    from pushlab import keys
     from pushlab.controller.dispatch import FACTORIES
     from pushlab.controller.service import serve
-    from pushlab.zenoh_config import ZenohOptions
+    from pushlab.transport import keys
+    from pushlab.transport.zenoh_config import ZenohOptions
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     robots = None if args.all or not args.robot else [keys.check_robot_id(r) for r in args.robot]
     factory = FACTORIES[args.core]
     if args.strategy_from_classifier:  # the CLI composes services: the classifier's model, in this core
         from pushlab.classifier.policy import push_level_policy
-        from pushlab.episode import EpisodeConfig, make_controller
+        from pushlab.episode.runner import EpisodeConfig, make_controller
 
         policy = push_level_policy(args.strategy_from_classifier)
 

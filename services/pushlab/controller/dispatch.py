@@ -15,9 +15,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from pushlab import keys
 from pushlab.controller.frames import is_zero, shift_state, unshift_command
-from pushlab.messages import DecodeError, DropCounter, decode_state, encode_command
+from pushlab.transport import keys
+from pushlab.transport.messages import DecodeError, DropCounter, decode_state, encode_command
 
 log = logging.getLogger("pushlab.controller")
 
@@ -27,8 +27,8 @@ Factory = Callable[[dict], Any]
 
 
 def default_factory(config: dict) -> Any:
-    """``pushlab.episode.make_controller(EpisodeConfig.from_dict(config))``."""
-    from pushlab.episode import EpisodeConfig, make_controller
+    """``pushlab.episode.runner.make_controller(EpisodeConfig.from_dict(config))``."""
+    from pushlab.episode.runner import EpisodeConfig, make_controller
 
     return make_controller(EpisodeConfig.from_dict(config))
 

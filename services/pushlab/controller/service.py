@@ -10,11 +10,11 @@ import uuid
 
 import zenoh
 
-from pushlab import keys
 from pushlab.controller.dispatch import Dispatcher, Factory, default_factory
-from pushlab.messages import ENCODING, encode
-from pushlab.zenoh_config import ZenohOptions, build_config
-from pushlab.zenoh_loop import STOP, Inbox, run_service
+from pushlab.transport import keys
+from pushlab.transport.messages import ENCODING, encode
+from pushlab.transport.zenoh_config import ZenohOptions, build_config
+from pushlab.transport.zenoh_loop import STOP, Inbox, run_service
 
 log = logging.getLogger("pushlab.controller")
 JSON = zenoh.Encoding(ENCODING)

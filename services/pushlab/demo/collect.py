@@ -1,6 +1,6 @@
 """One episode's per-tick arrays, rebuilt from the streams a client sees (state, zmp, command).
 
-The row has the shape of a dataset row (``pushlab.dataset.schema``), which is what the
+The row has the shape of a dataset row (``pushlab.analysis.dataset.schema``), which is what the
 classifier's ``episodes`` request takes. Tick ``k`` joins state ``k``, the zmp message of
 state ``k`` and the command that produced state ``k`` (the answer to state ``k - 1``), exactly
 as ``EpisodeLogger`` records it.
@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from pushlab.messages import DecodeError, decode_command, decode_state, loads
+from pushlab.transport.messages import DecodeError, decode_command, decode_state, loads
 
 NAN2 = [math.nan, math.nan]
 
@@ -92,7 +92,7 @@ class EpisodeCollector:
 
     def row(self, gait: str, speed: float) -> dict[str, Any]:
         """A JSON-ready classifier episode: the per-tick columns plus the commanded gait and speed."""
-        from pushlab.dataset.schema import row_to_jsonable, tick_columns_from_log
+        from pushlab.analysis.dataset.schema import row_to_jsonable, tick_columns_from_log
 
         row = tick_columns_from_log(self.log())
         row.update(gait=gait, speed=float(speed))

@@ -9,12 +9,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pushlab import keys
 from pushlab.config import PUSH_LEVEL_NAMES
 from pushlab.demo import classifier as clf
 from pushlab.demo.collect import EpisodeCollector
 from pushlab.demo.scenario import ROBOT, STEPS, DemoEpisode, scenario
 from pushlab.demo.stack import DemoStack
+from pushlab.transport import keys
 
 RECOVERY = ("ankle", "hip", "step")
 START_TIMEOUT_S = 15.0
@@ -116,7 +116,7 @@ def play_episode(session, inbox, stack: DemoStack, ep: DemoEpisode,
 
 def _outcome(res: EpisodeResult, col: EpisodeCollector) -> dict:
     """Fill impulse, dv, strategy, recovered and region from the summary and the per-tick log."""
-    from pushlab.dataset.labels import region_label
+    from pushlab.analysis.dataset.labels import region_label
 
     log = col.log()
     s = res.summary
@@ -141,8 +141,8 @@ def run_demo(opts: DemoOptions, progress) -> dict[str, Any]:
 
     from pushlab.recorder.predictions import encode_prediction, prediction_key
     from pushlab.sim.local import wait_for_tokens
-    from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
-    from pushlab.zenoh_loop import Inbox
+    from pushlab.transport.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
+    from pushlab.transport.zenoh_loop import Inbox
 
     t_start = time.monotonic()
     episodes = scenario(tuple(opts.levels), opts.steps, opts.crouch)

@@ -1,6 +1,6 @@
 """The demo's processes on loopback: a Zenoh router, the sim, the controller, the classifier and
 the recorder, each ``pushlab serve ...`` in its own process with explicit ``tcp/127.0.0.1``
-endpoints and multicast scouting off (the default of ``pushlab.zenoh_config``).
+endpoints and multicast scouting off (the default of ``pushlab.transport.zenoh_config``).
 
 Optional services (classifier, recorder) that fail to start are reported and left out; the
 stack stops every process it started, recorder last so it drains what the others published.
@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pushlab.sim.local import Service
-from pushlab.zenoh_config import LOOPBACK, free_port, loopback_endpoint
+from pushlab.transport.zenoh_config import LOOPBACK, free_port, loopback_endpoint
 
 READY_TIMEOUT_S = 60.0
 

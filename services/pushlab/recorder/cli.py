@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from pushlab.zenoh_config import add_zenoh_args
+from pushlab.transport.zenoh_config import add_zenoh_args
 
 DEFAULT_OUT = "recordings"
 DEFAULT_GRPC_PORT = 9876
@@ -32,8 +32,8 @@ def _serve(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from pushlab.recorder.service import serve
-    from pushlab.zenoh_config import ZenohOptions
-    from pushlab.zenoh_loop import stop_on_signals
+    from pushlab.transport.zenoh_config import ZenohOptions
+    from pushlab.transport.zenoh_loop import stop_on_signals
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     return serve(ZenohOptions.from_args(args), Path(args.out), stop_on_signals(), args.serve_grpc,

@@ -21,11 +21,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from pushlab import keys
-from pushlab.messages import SCHEMAS, DecodeError, loads
 from pushlab.recorder import predictions
 from pushlab.recorder.model import RobotModel
 from pushlab.recorder.recording import EpisodeRecording
+from pushlab.transport import keys
+from pushlab.transport.messages import SCHEMAS, DecodeError, loads
 
 log = logging.getLogger("pushlab.recorder")
 

@@ -7,7 +7,7 @@ script) publishes the answer here to get it into the episode's recording. Payloa
     {"schema": "pushlab.prediction/1", "robot": "walker", "episode": "<id>", "task": "push",
      "label": "medium", "model_id": "...", "truth": "medium" | null, "t": <sim time s> | null}
 
-The key and schema live in ``pushlab.keys`` and ``pushlab.messages``.
+The key and schema live in ``pushlab.transport.keys`` and ``pushlab.transport.messages``.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from pushlab.keys import PREDICTION, prediction_key
-from pushlab.messages import SCHEMAS
+from pushlab.transport.keys import PREDICTION, prediction_key
+from pushlab.transport.messages import SCHEMAS
 
 SCHEMA = SCHEMAS[PREDICTION]
 __all__ = ["PREDICTION", "SCHEMA", "encode_prediction", "prediction_key"]

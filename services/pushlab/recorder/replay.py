@@ -1,6 +1,6 @@
 """The messages an in-process episode would publish, as ``(key, payload)`` pairs (no Zenoh).
 
-Built with the same message helpers as the sim worker (``pushlab.messages``), in the same
+Built with the same message helpers as the sim worker (``pushlab.transport.messages``), in the same
 order per tick (joints, zmp, bodies every ``control_hz / bodies_hz`` ticks; strategy on change;
 push once measured; the summary at the end). Tests and the bench feed these to the recorder core.
 """
@@ -9,14 +9,14 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from pushlab import keys
-from pushlab.messages import encode, joints_body, zmp_body
+from pushlab.transport import keys
+from pushlab.transport.messages import encode, joints_body, zmp_body
 
 
 def episode_events(cfg, robot: str = "walker", episode: str = "replay0000001",
                    bodies_hz: float = keys.BODIES_HZ) -> Iterator[tuple[str, bytes]]:
     """Run ``cfg`` (an ``EpisodeConfig``) in-process and yield its stream messages."""
-    from pushlab.episode import Episode
+    from pushlab.episode.runner import Episode
 
     ep = Episode(cfg)
     plant = ep.plant  # the core's tick order: measure and log each state once, step per command

@@ -24,11 +24,11 @@ from pathlib import Path
 
 import zenoh
 
-from pushlab import keys
-from pushlab.messages import loads
 from pushlab.recorder import model as robot_model
 from pushlab.recorder.core import LOGGED, Closed, RecorderCore
-from pushlab.zenoh_config import LOOPBACK, ZenohOptions, build_config
+from pushlab.transport import keys
+from pushlab.transport.messages import loads
+from pushlab.transport.zenoh_config import LOOPBACK, ZenohOptions, build_config
 
 log = logging.getLogger("pushlab.recorder")
 ROLE = "recorder"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from pushlab.zenoh_config import add_zenoh_args, loopback_endpoint
+from pushlab.transport.zenoh_config import add_zenoh_args, loopback_endpoint
 
 DEFAULT_PORT = 7447
 
@@ -19,8 +19,8 @@ def _serve(args: argparse.Namespace) -> int:
     import logging
 
     from pushlab.router.service import serve
-    from pushlab.zenoh_config import ZenohOptions
-    from pushlab.zenoh_loop import stop_on_signals
+    from pushlab.transport.zenoh_config import ZenohOptions
+    from pushlab.transport.zenoh_loop import stop_on_signals
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     opts = ZenohOptions.from_args(args)

@@ -8,8 +8,8 @@ import threading
 
 import zenoh
 
-from pushlab import keys
-from pushlab.zenoh_config import ZenohOptions, build_config
+from pushlab.transport import keys
+from pushlab.transport.zenoh_config import ZenohOptions, build_config
 
 log = logging.getLogger("pushlab.router")
 

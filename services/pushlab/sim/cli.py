@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from pushlab import keys
-from pushlab.zenoh_config import add_zenoh_args, robot_id
+from pushlab.transport import keys
+from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
 
 
 def register(sub, serve_sub) -> None:  # noqa: ARG001
@@ -30,7 +30,7 @@ def _serve(args: argparse.Namespace) -> int:
 
     from pushlab.sim.run import Timing
     from pushlab.sim.service import serve
-    from pushlab.zenoh_config import ZenohOptions
+    from pushlab.transport.zenoh_config import ZenohOptions
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     timing = Timing(lockstep_timeout_s=args.lockstep_timeout, degrade_after_misses=args.deadline_misses,

@@ -17,8 +17,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from pushlab import keys
-from pushlab.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
+from pushlab.transport import keys
+from pushlab.transport.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
 
 STOP_TIMEOUT_S = 5.0
 _COUNTER = itertools.count()

@@ -5,6 +5,6 @@ worker performs exactly the same world operations and log rows and gives the sam
 ``trajectory_sha256``.
 """
 
-from pushlab.episode import EpisodePlant as Plant
+from pushlab.episode.runner import EpisodePlant as Plant
 
 __all__ = ["Plant"]

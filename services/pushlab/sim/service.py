@@ -18,8 +18,11 @@ from typing import Any
 
 import zenoh
 
-from pushlab import keys
-from pushlab.messages import (
+from pushlab.robot import JOINT_NAMES, model_xml_path
+from pushlab.sim.run import Run, Timing
+from pushlab.state import JointCommand
+from pushlab.transport import keys
+from pushlab.transport.messages import (
     ENCODING,
     DecodeError,
     DropCounter,
@@ -35,11 +38,8 @@ from pushlab.messages import (
     reply,
     zmp_body,
 )
-from pushlab.robot import JOINT_NAMES, model_xml_path
-from pushlab.sim.run import Run, Timing
-from pushlab.state import JointCommand
-from pushlab.zenoh_config import ZenohOptions, build_config
-from pushlab.zenoh_loop import STOP, Inbox, run_service
+from pushlab.transport.zenoh_config import ZenohOptions, build_config
+from pushlab.transport.zenoh_loop import STOP, Inbox, run_service
 
 log = logging.getLogger("pushlab.sim")
 JSON = zenoh.Encoding(ENCODING)
@@ -360,7 +360,7 @@ class SimService:
         query.reply(key, reply(verb, self.robot, **body), encoding=JSON)
 
     def _verb_start(self, req: StartRequest) -> dict:
-        from pushlab.episode import EpisodeConfig
+        from pushlab.episode.runner import EpisodeConfig
         from pushlab.sim.plant import Plant
 
         r = self.run_
@@ -379,7 +379,7 @@ class SimService:
         return {"episode": r.id, "clock": r.clock, "config": r.config}
 
     def _verb_push(self, req: PushRequest) -> dict:
-        from pushlab.world import PushSpec
+        from pushlab.world.physics import PushSpec
 
         r = self.run_
         if r is None:

@@ -3,7 +3,7 @@
 For each strategy set and each of K gait phases, the exact-impulse push mode is bisected for the
 largest impulse after which the robot neither falls nor stops walking; the result is reported as
 a COM velocity change (impulse / mass). Next to it stand the analytic bounds of
-``pushlab.capturability`` at the same phases (the capture point's nominal offset from the stance
+``pushlab.control.recovery.capturability`` at the same phases (the capture point's nominal offset from the stance
 sole taken from an unpushed run).
 """
 
@@ -16,10 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pushlab import robot
-from pushlab.capturability import bounds
 from pushlab.config import GAITS, PUSH_LEVEL_NAMES
-from pushlab.episode import STRATEGY_SETS, EpisodeConfig, run_episode
-from pushlab.world import PushSpec
+from pushlab.control.recovery.capturability import bounds
+from pushlab.episode.runner import STRATEGY_SETS, EpisodeConfig, run_episode
+from pushlab.world.physics import PushSpec
 
 FIRST_PUSH_S = 2.0  # the walk is established by then
 STEPS = 12
@@ -116,7 +116,7 @@ def boundary(gait: str = "normal", angle_deg: float = 0.0, phases: int = 8, work
     probes = [Probe(gait, s, t, angle_deg) for s in STRATEGY_SETS for t in times]
     with ProcessPoolExecutor(max_workers=workers) as pool:
         impulses = list(pool.map(largest_recoverable_impulse, probes))
-    from pushlab.walking import WalkingController  # z_c of the gait, as the controller uses it
+    from pushlab.control.controller import WalkingController  # z_c of the gait, as the controller uses it
 
     z_c = WalkingController(gait, steps=0).z_c
     offsets = nominal_offsets(gait, times, angle_deg)

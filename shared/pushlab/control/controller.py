@@ -15,9 +15,8 @@ import mujoco
 import numpy as np
 
 from pushlab import robot
-from pushlab.capturability import hip_capacity
 from pushlab.config import CONTACT_FRACTION, CONTROL_HZ, GAITS, GRAVITY, SAFE_MARGIN_M, Gait
-from pushlab.footsteps import (
+from pushlab.control.footsteps import (
     FootstepPlan,
     Phase,
     append_pause_and_walk,
@@ -26,9 +25,10 @@ from pushlab.footsteps import (
     plan_walk,
     swing_profile,
 )
-from pushlab.kinematics import leg_ik
-from pushlab.preview import PreviewController, preview_gains
-from pushlab.recovery import (
+from pushlab.control.kinematics import leg_ik
+from pushlab.control.preview import PreviewController, preview_gains
+from pushlab.control.recovery.capturability import hip_capacity
+from pushlab.control.recovery.strategies import (
     LEVEL_STRATEGY,
     STRATEGY_RANK,
     HipStrategy,
@@ -37,9 +37,9 @@ from pushlab.recovery import (
     hip_plan,
     strategies_allowed,
 )
-from pushlab.stabilizer import Stabilizer, StabilizerGains
+from pushlab.control.stabilizer import Stabilizer, StabilizerGains
 from pushlab.state import JointCommand, RobotState
-from pushlab.support import ray_exit_distance, support_polygon
+from pushlab.world.support import ray_exit_distance, support_polygon
 
 LEG_SLICE = {"left": slice(0, 6), "right": slice(6, 12)}
 HIP_YAW, HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 0, 1, 2, 4, 5  # offsets inside a leg's slice

@@ -66,7 +66,7 @@ def add_zenoh_args(parser: argparse.ArgumentParser, default_mode: str | None = N
 
 def robot_id(text: str) -> str:
     """argparse type for ``--robot``: a valid robot id (one key chunk)."""
-    from pushlab.keys import check_robot_id
+    from pushlab.transport.keys import check_robot_id
 
     try:
         return check_robot_id(text)

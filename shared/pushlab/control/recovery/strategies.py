@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pushlab.capturability import (
+from pushlab.control.recovery.capturability import (
     MAX_STEP_LATERAL_M,
     MAX_STEP_LENGTH_M,
     TORSO_RANGE_RAD,

@@ -1,4 +1,4 @@
-"""One trial -> one dataset row, by running the in-process episode (``pushlab.episode``)."""
+"""One trial -> one dataset row, by running the in-process episode (``pushlab.episode.runner``)."""
 
 from __future__ import annotations
 
@@ -7,24 +7,24 @@ from typing import Any
 
 import numpy as np
 
+from pushlab.analysis.dataset.conditions import Trial
+from pushlab.analysis.dataset.labels import region_label
+from pushlab.analysis.dataset.schema import config_json, tick_columns_from_log
 from pushlab.config import GAITS, PUSH_LEVELS
-from pushlab.dataset.conditions import Trial
-from pushlab.dataset.labels import region_label
-from pushlab.dataset.schema import config_json, tick_columns_from_log
 
 RECOVERY_STRATEGIES: tuple[str, ...] = ("ankle", "hip", "step")
 
 
 def push_time(trial: Trial) -> float:
     """Sim time of the push: ``phase`` of the way through step ``push_step`` of the plan."""
-    from pushlab.footsteps import FIRST_SHIFT_S, SETTLE_S
+    from pushlab.control.footsteps import FIRST_SHIFT_S, SETTLE_S
 
     period = GAITS[trial.gait].step_period
     return round(SETTLE_S + FIRST_SHIFT_S + (trial.push_step + trial.phase) * period, 4)
 
 
 def episode_config(trial: Trial):
-    from pushlab.episode import EpisodeConfig, PushSpec
+    from pushlab.episode.runner import EpisodeConfig, PushSpec
 
     pushes = []
     if trial.kind == "push":
@@ -46,7 +46,7 @@ def _push_spec(PushSpec, trial: Trial):
 
 def run_trial(trial: Trial) -> dict[str, Any]:
     """Run the trial's episode and build its row (tick arrays, conditions, labels)."""
-    from pushlab.episode import run_episode
+    from pushlab.episode.runner import run_episode
 
     cfg = episode_config(trial)
     res = run_episode(cfg)

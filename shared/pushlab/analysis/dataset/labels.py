@@ -14,8 +14,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from pushlab.features import REGION_WINDOW_S
-from pushlab.support import REGIONS
+from pushlab.analysis.features import REGION_WINDOW_S
+from pushlab.world.support import REGIONS
 
 OUTSIDE = "outside"
 

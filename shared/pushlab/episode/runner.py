@@ -15,10 +15,10 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 
 from pushlab.config import CONTROL_HZ, GAITS, PHYSICS_HZ, PUSH_LEVELS
-from pushlab.recovery import STRATEGY_RANK
+from pushlab.control.controller import WalkingController, WalkingOptions
+from pushlab.control.recovery.strategies import STRATEGY_RANK
 from pushlab.state import JointCommand, RobotState
-from pushlab.walking import WalkingController, WalkingOptions
-from pushlab.world import PushSpec, World, ZmpMeasurement
+from pushlab.world.physics import PushSpec, World, ZmpMeasurement
 
 STRATEGY_SETS: tuple[str, ...] = ("none", "ankle", "ankle+hip", "ankle+hip+step")
 #: Extra simulated time after the plan ends (the robot must stand still through it).

@@ -17,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from pushlab import features as F
-from pushlab.classifier.mapping import hungarian_map, scores
-from pushlab.classifier.model import Model
-from pushlab.classifier.store import FIGURES, ModelStore
-from pushlab.dataset import store as dstore
+from pushlab.analysis import features as F
+from pushlab.analysis.dataset import store as dstore
+from pushlab.analysis.mapping import hungarian_map, scores
+from pushlab.analysis.model import Model
+from pushlab.analysis.model_store import FIGURES, ModelStore
 
 TEST_EVERY = 4
 #: A class needs this share of the training rows (and 2 rows) to get a cluster: K-means cannot

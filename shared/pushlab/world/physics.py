@@ -28,7 +28,7 @@ from pushlab.config import (
     SAFE_MARGIN_M,
 )
 from pushlab.state import JointCommand, RobotState
-from pushlab.support import classify_region, signed_distance, support_polygon
+from pushlab.world.support import classify_region, signed_distance, support_polygon
 
 BALL_PARK = np.array([0.0, 0.0, -5.0])
 BALL_GAP_M = 0.03  # the ball starts this far from the trunk surface

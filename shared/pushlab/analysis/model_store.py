@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushlab.classifier.model import Model
+from pushlab.analysis.model import Model
 
 MODEL_JSON = "model.json"
 ARRAYS = "arrays.npz"

@@ -19,7 +19,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pushlab.dataset.schema import (
+from pushlab.analysis.dataset.schema import (
     FLOAT_TICK_COLUMNS,
     LABEL_COLUMNS,
     SCHEMA_VERSION,

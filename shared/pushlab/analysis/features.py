@@ -25,7 +25,7 @@ import numpy as np
 
 from pushlab.config import GAIT_NAMES, GAITS
 from pushlab.robot import CLASSIFIED_JOINTS
-from pushlab.support import REGIONS
+from pushlab.world.support import REGIONS
 
 TASKS: tuple[str, ...] = ("gait", "push", "region")
 #: The dataset column each task predicts.

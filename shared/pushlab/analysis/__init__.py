@@ -1,0 +1,1 @@
+"""Analysis: stability boundaries, features, datasets and the K-means model (training, mapping, store)."""

@@ -1,0 +1,1 @@
+"""Push recovery: detection, the strategies, the supervisor that chooses between them, and the analytic bounds."""

@@ -1,8 +1,0 @@
-"""Episode datasets: conditions drawn from a seed, episodes run in parallel, Parquet rows.
-
-- :mod:`pushlab.dataset.schema`: the row layout (per-tick arrays + labels), built from an episode.
-- :mod:`pushlab.dataset.conditions`: the trials a (kind, seed, count) draws.
-- :mod:`pushlab.dataset.labels`: the region label rule.
-- :mod:`pushlab.dataset.store`: Parquet files, manifest, atomic writes, resume, CSV export.
-- :mod:`pushlab.dataset.generate`: the local process pool and the dask.distributed runner.
-"""
