@@ -14,7 +14,7 @@ PUSH_RE = re.compile(r"^(?P<level>[a-z-]+)@(?P<t>[0-9.]+)(?::(?P<angle>-?[0-9.]+
 
 def parse_push(text: str):
     """``LEVEL@T_SECONDS[:ANGLE_DEG]`` -> PushSpec."""
-    from pushlab.world.physics import PushSpec
+    from pushlab.world.pushes import PushSpec
 
     m = PUSH_RE.match(text)
     if not m or m["level"] not in PUSH_LEVEL_NAMES:
@@ -155,7 +155,7 @@ def compare_strategy_choice(models: str, gait: str = "normal", steps: int = 12) 
     from pushlab.classifier.policy import push_level_policy
     from pushlab.config import PUSH_LEVEL_NAMES
     from pushlab.episode.runner import Episode, EpisodeConfig
-    from pushlab.world.physics import PushSpec
+    from pushlab.world.pushes import PushSpec
 
     policy = push_level_policy(models)
     out: dict = {"gait": gait, "model_id": policy.model_id, "analytic": {}, "classifier": {}, "predicted": {}}

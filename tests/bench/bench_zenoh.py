@@ -174,7 +174,7 @@ def main() -> None:
     from pushlab.sim.local import Service
     from pushlab.transport import messages
     from pushlab.transport.zenoh_config import free_port, loopback_endpoint
-    from pushlab.world.physics import PushSpec
+    from pushlab.world.pushes import PushSpec
 
     cfg = EpisodeConfig(gait="normal", steps=STEPS, pushes=[PushSpec("medium", 1.5)])
     states = episode_states(cfg)

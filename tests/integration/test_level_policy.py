@@ -8,7 +8,7 @@ from pushlab.analysis.model_store import ModelStore
 from pushlab.classifier.policy import push_level_policy
 from pushlab.config import PUSH_LEVEL_NAMES
 from pushlab.episode.runner import Episode, EpisodeConfig
-from pushlab.world.physics import PushSpec
+from pushlab.world.pushes import PushSpec
 
 
 def _impact_model(**kw) -> Model:

@@ -10,7 +10,7 @@ import pytest
 from pushlab.analysis.boundary import push_times
 from pushlab.config import GAIT_NAMES
 from pushlab.episode.runner import Episode, EpisodeConfig, run_episode
-from pushlab.world.physics import PushSpec
+from pushlab.world.pushes import PushSpec
 
 
 @pytest.mark.parametrize("gait", GAIT_NAMES)

@@ -10,7 +10,7 @@ import pytest
 
 from pushlab.config import BALL_MASS_KG, GAIT_NAMES
 from pushlab.episode.runner import Episode, EpisodeConfig, run_episode
-from pushlab.world.physics import PushSpec
+from pushlab.world.pushes import PushSpec
 
 WALK_STEPS = 30
 

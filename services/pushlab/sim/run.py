@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from pushlab.robot import NUM_JOINTS
-from pushlab.sim.plant import Plant
+from pushlab.episode.runner import EpisodeSim
 from pushlab.state import JointCommand, RobotState
 
 HOLD_RAMP_S = 0.3
@@ -54,7 +54,7 @@ class Run:
     robot: str
     config: dict  # EpisodeConfig.to_dict()
     clock: str  # lockstep | realtime
-    plant: Plant
+    plant: EpisodeSim
     id: str = field(default_factory=lambda: uuid.uuid4().hex[:12])
     mode: str = "waiting"  # waiting | running | degraded
     segment: int = 0

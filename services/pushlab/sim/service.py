@@ -361,14 +361,14 @@ class SimService:
 
     def _verb_start(self, req: StartRequest) -> dict:
         from pushlab.episode.runner import EpisodeConfig
-        from pushlab.sim.plant import Plant
+        from pushlab.episode.runner import EpisodeSim
 
         r = self.run_
         if r is not None:
             raise RequestError(f"start: episode {r.id} is running; send stop or reset first")
         try:
             cfg = EpisodeConfig.from_dict(req.episode_dict())
-            plant = Plant(cfg)
+            plant = EpisodeSim(cfg)
         except (ValueError, TypeError, KeyError) as exc:
             raise RequestError(f"start: {exc}") from None
         r = Run(self.robot, cfg.to_dict(), req.clock, plant)
@@ -379,7 +379,7 @@ class SimService:
         return {"episode": r.id, "clock": r.clock, "config": r.config}
 
     def _verb_push(self, req: PushRequest) -> dict:
-        from pushlab.world.physics import PushSpec
+        from pushlab.world.pushes import PushSpec
 
         r = self.run_
         if r is None:

@@ -19,7 +19,7 @@ from pushlab import robot
 from pushlab.config import GAITS, PUSH_LEVEL_NAMES
 from pushlab.control.recovery.capturability import bounds
 from pushlab.episode.runner import STRATEGY_SETS, EpisodeConfig, run_episode
-from pushlab.world.physics import PushSpec
+from pushlab.world.pushes import PushSpec
 
 FIRST_PUSH_S = 2.0  # the walk is established by then
 STEPS = 12

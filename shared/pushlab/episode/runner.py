@@ -14,11 +14,12 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
-from pushlab.config import CONTROL_HZ, GAITS, PHYSICS_HZ, PUSH_LEVELS
+from pushlab.config import CONTROL_HZ, GAITS, PHYSICS_HZ
 from pushlab.control.controller import WalkingController, WalkingOptions
 from pushlab.control.recovery.strategies import STRATEGY_RANK
 from pushlab.state import JointCommand, RobotState
-from pushlab.world.physics import PushSpec, World, ZmpMeasurement
+from pushlab.world.physics import World, ZmpMeasurement
+from pushlab.world.pushes import PushSpec
 
 STRATEGY_SETS: tuple[str, ...] = ("none", "ankle", "ankle+hip", "ankle+hip+step")
 #: Extra simulated time after the plan ends (the robot must stand still through it).
@@ -52,10 +53,7 @@ class EpisodeConfig:
         if self.strategies not in STRATEGY_SETS:
             raise ValueError(f"unknown strategy set {self.strategies!r}; one of {list(STRATEGY_SETS)}")
         for p in self.pushes:
-            if p.impulse_ns is None and p.level not in PUSH_LEVELS:
-                raise ValueError(f"unknown push level {p.level!r}; one of {sorted(PUSH_LEVELS)}")
-            if not (math.isfinite(p.time_s) and p.time_s >= 0.0 and math.isfinite(p.angle_deg)):
-                raise ValueError("push time_s must be >= 0 and angle_deg finite")
+            p.validate()
 
     @property
     def resolved_speed(self) -> float:
@@ -230,7 +228,7 @@ class EpisodeResult:
         return self.summary_dict
 
 
-class EpisodePlant:
+class EpisodeSim:
     """The plant's side of an episode: world and logger, stepped by commands.
 
     The one place that fixes the order of world operations and log rows (measure and log the
@@ -303,7 +301,7 @@ class Episode:
     def __init__(self, cfg: EpisodeConfig, push_level_policy=None):
         self.cfg = cfg
         self.controller = make_controller(cfg, push_level_policy)
-        self.plant = EpisodePlant(cfg, self.controller)
+        self.plant = EpisodeSim(cfg, self.controller)
 
     @property
     def world(self) -> World:
@@ -348,7 +346,7 @@ __all__ = [
     "Episode",
     "EpisodeConfig",
     "EpisodeLogger",
-    "EpisodePlant",
+    "EpisodeSim",
     "EpisodeResult",
     "PushSpec",
     "make_controller",

@@ -28,42 +28,12 @@ from pushlab.config import (
     SAFE_MARGIN_M,
 )
 from pushlab.state import JointCommand, RobotState
+from pushlab.world.pushes import PushRecord, PushSpec
 from pushlab.world.support import classify_region, signed_distance, support_polygon
 
 BALL_PARK = np.array([0.0, 0.0, -5.0])
 BALL_GAP_M = 0.03  # the ball starts this far from the trunk surface
 BALL_HIT_HEIGHT_M = 0.25  # above the hip axis: middle of the torso box
-
-
-@dataclass
-class PushSpec:
-    """A push to deliver: a named level (ball) or an exact impulse (``impulse_ns`` set)."""
-
-    level: str
-    time_s: float
-    angle_deg: float = 0.0  # direction the push acts in, robot heading frame; 0 = forward
-    speed_mps: float | None = None  # ball speed relative to the trunk; drawn from the level if None
-    impulse_ns: float | None = None  # exact-impulse mode
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-@dataclass
-class PushRecord:
-    level: str
-    time_s: float
-    angle_deg: float
-    mode: str  # "ball" | "impulse"
-    ball_speed_mps: float
-    impulse_ns: float  # delivered impulse (ball momentum change, or force x window)
-    impulse_vec: list[float]
-    delta_v_mps: float  # COM velocity change along the push direction
-    com_vel_before: list[float]
-    com_vel_after: list[float]
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 @dataclass
@@ -179,8 +149,7 @@ class World:
 
     # -- pushes --------------------------------------------------------------------------------
     def schedule_push(self, spec: PushSpec) -> None:
-        if spec.impulse_ns is None and spec.level not in PUSH_LEVELS:
-            raise ValueError(f"unknown push level {spec.level!r}; one of {sorted(PUSH_LEVELS)}")
+        spec.validate()
         self.pending.append(spec)
         self.pending.sort(key=lambda p: p.time_s)
 
