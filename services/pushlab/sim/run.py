@@ -23,8 +23,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pushlab.robot import NUM_JOINTS
 from pushlab.episode.runner import EpisodeSim
+from pushlab.robot import NUM_JOINTS
 from pushlab.state import JointCommand, RobotState
 
 HOLD_RAMP_S = 0.3

@@ -360,8 +360,7 @@ class SimService:
         query.reply(key, reply(verb, self.robot, **body), encoding=JSON)
 
     def _verb_start(self, req: StartRequest) -> dict:
-        from pushlab.episode.runner import EpisodeConfig
-        from pushlab.episode.runner import EpisodeSim
+        from pushlab.episode.runner import EpisodeConfig, EpisodeSim
 
         r = self.run_
         if r is not None:
