@@ -170,3 +170,14 @@ def swing_profile(s: float) -> tuple[float, float]:
     horizontal = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
     height = 64.0 * (s * (1.0 - s)) ** 3
     return horizontal, height
+
+
+def swing_sole(ph: Phase, t: float, lift: float) -> tuple[float, np.ndarray]:
+    """(horizontal progress, sole centre x y z) of the swinging sole of single-support ``ph`` at ``t``.
+
+    ``lift`` is the swing apex above the floor; the sole starts at ``ph.swing_z0`` (a re-planned
+    swing starts in the air) and lands on the floor.
+    """
+    hor, height = swing_profile((t - ph.t0) / ph.duration)
+    pos = ph.swing_from + (ph.swing_to - ph.swing_from) * hor
+    return hor, np.array([pos[0], pos[1], (1.0 - hor) * ph.swing_z0 + lift * height])

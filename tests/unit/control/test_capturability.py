@@ -15,7 +15,10 @@ from pushlab.control.recovery.capturability import (
     hip_t1_for,
     step_distance,
 )
-from pushlab.control.recovery.strategies import MIN_LATERAL_GAP_M, HipStrategy, capture_step_target, strategies_allowed
+from pushlab.control.recovery.hip import HipPlan, HipStrategy
+from pushlab.control.recovery.step import capture_step_target
+from pushlab.control.tuning import MIN_LATERAL_GAP_M
+from pushlab.vocabulary import StrategySet
 
 OMEGA = math.sqrt(GRAVITY / 0.67)
 
@@ -53,7 +56,7 @@ def test_bounds_grow_ankle_hip_step1_step_inf_in_every_direction():
 
 def test_hip_bang_bang_follows_the_papers_z_hip():
     hip = HipStrategy()
-    hip.start(1.0, np.array([1.0, 0.0]), torque=100.0, t1=0.05)
+    hip.start(1.0, HipPlan((1.0, 0.0), torque=100.0, t1=0.05))
     first = hip.trunk_torque(1.01)
     second = hip.trunk_torque(1.07)
     assert np.linalg.norm(first) == pytest.approx(100.0)
@@ -65,15 +68,15 @@ def test_hip_bang_bang_follows_the_papers_z_hip():
 
 def test_hip_acts_against_the_forward_component_of_the_push_only():
     hip = HipStrategy()
-    hip.start(0.0, np.array([0.0, 1.0]), torque=100.0, t1=0.05)
+    hip.start(0.0, HipPlan((0.0, 1.0), torque=100.0, t1=0.05))
     assert np.allclose(hip.trunk_torque(0.01), 0.0)  # sideways: no trunk roll
-    hip.start(0.0, np.array([math.sqrt(0.5), math.sqrt(0.5)]), torque=100.0, t1=0.05)
+    hip.start(0.0, HipPlan((math.sqrt(0.5), math.sqrt(0.5)), torque=100.0, t1=0.05))
     assert np.allclose(hip.trunk_torque(0.01), [0.0, -100.0 * math.sqrt(0.5)])
 
 
 def test_algorithm1_stiffness_ramps_up_then_resets():
     hip = HipStrategy()
-    hip.start(0.0, np.array([1.0, 0.0]), torque=100.0, t1=0.05)
+    hip.start(0.0, HipPlan((1.0, 0.0), torque=100.0, t1=0.05))
     assert hip.stiffness(0.02, np.zeros(1)) == hip.kp_min  # during the bang-bang: minimum stiffness
     ks = []
     for i in range(200):
@@ -84,7 +87,7 @@ def test_algorithm1_stiffness_ramps_up_then_resets():
     assert 5 < len(ks) < 200  # it ramps, then hands back to the gait's stiffness at the maximum
     assert all(b > a for a, b in zip(ks, ks[1:], strict=False))
     assert ks[-1] == hip.kp_max and not hip.active
-    hip.start(1.0, np.array([1.0, 0.0]), torque=100.0, t1=0.05)
+    hip.start(1.0, HipPlan((1.0, 0.0), torque=100.0, t1=0.05))
     assert hip.stiffness(1.2, np.zeros(1)) > hip.kp_min
     assert hip.stiffness(1.21, np.array([2.0])) is None  # hip angle out of range: reset to the gait's
     assert not hip.active
@@ -100,10 +103,10 @@ def test_capture_step_stays_within_reach_and_never_crosses():
 
 
 def test_strategy_sets():
-    assert strategies_allowed("none") == set()
-    assert strategies_allowed("ankle") == {"ankle"}
-    assert strategies_allowed("ankle+hip") == {"ankle", "hip"}
-    assert strategies_allowed("ankle+hip+step") == {"ankle", "hip", "step"}
+    assert StrategySet("none").allowed == set()
+    assert StrategySet("ankle").allowed == {"ankle"}
+    assert StrategySet("ankle+hip").allowed == {"ankle", "hip"}
+    assert StrategySet("ankle+hip+step").allowed == {"ankle", "hip", "step"}
 
 
 def test_band_names_the_weakest_strategy_whose_bound_covers_the_push():

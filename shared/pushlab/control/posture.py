@@ -1,0 +1,113 @@
+"""The commanded posture: closed-form leg IK for soles below the trunk, and the robot's own
+model evaluated at that posture (its COM and the gravity-compensating joint torques)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from pushlab import robot
+from pushlab.control.kinematics import leg_ik
+from pushlab.vocabulary import Support
+
+LEG_SLICE = {"left": slice(0, 6), "right": slice(6, 12)}
+HIP_YAW, HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 0, 1, 2, 4, 5  # offsets inside a leg's slice
+EYE3 = np.eye(3)
+
+
+@dataclass
+class InitialPose:
+    """Where the episode starts: the standing posture the controller plans from."""
+
+    base_pos: list[float]
+    base_quat: list[float]
+    q: list[float]
+
+
+class LegIK:
+    """Joint angles that put level soles at given centres below an upright trunk."""
+
+    def __init__(self, geo: robot.Geometry):
+        self.geo = geo
+        self.sole_offset = np.array([geo.sole_center_x, 0.0, -geo.ankle_height])
+
+    def solve(self, base: np.ndarray, left_sole: np.ndarray, right_sole: np.ndarray) -> np.ndarray:
+        q = np.empty(robot.NUM_JOINTS)
+        for leg, sole in (("left", left_sole), ("right", right_sole)):
+            q[LEG_SLICE[leg]] = self.leg(leg, base, sole)
+        return q
+
+    def leg(self, leg: str, base: np.ndarray, sole: np.ndarray) -> np.ndarray:
+        side = 1.0 if leg == "left" else -1.0
+        hip = base + EYE3 @ np.array([0.0, side * self.geo.hip_offset_y, 0.0])
+        ankle = sole - self.sole_offset
+        return leg_ik(hip, EYE3, ankle, EYE3, self.geo.thigh, self.geo.shank, clamp=True)
+
+
+class PostureModel:
+    """The robot's own model evaluated at a commanded posture (a private MjData).
+
+    Gives the COM of the posture and the joint torques that hold it statically when the feet
+    carry the weight in a given split (gravity compensation through the support legs).
+    """
+
+    def __init__(self):
+        self.model = m = robot.load_model()
+        self.data = mujoco.MjData(m)
+        self.trunk = m.body(robot.ROOT_BODY).id
+        self.qadr = np.array([m.joint(n).qposadr[0] for n in robot.JOINT_NAMES])
+        self.vadr = np.array([m.joint(n).dofadr[0] for n in robot.JOINT_NAMES])
+        self.sites = {leg: m.site(s).id for leg, s in robot.SOLE_SITES.items()}
+        self.data.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
+        self._jac = np.zeros((6, m.nv))
+        self._bias = np.zeros(m.nv)
+
+    def com(self, base_pos: np.ndarray, q: np.ndarray) -> np.ndarray:
+        m, d = self.model, self.data
+        d.qpos[0:3] = base_pos
+        d.qpos[self.qadr] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        return d.subtree_com[self.trunk].copy()
+
+    def gravity_torques(self, share_left: float) -> np.ndarray:
+        """Static joint torques for the posture of the last ``com`` call.
+
+        The weight is carried by the left sole for ``share_left`` and by the right for the rest:
+        each sole's wrench balances its share of the floating-base gravity load.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_rne(m, d, 0, self._bias)  # gravity only: the posture model has zero velocity
+        base_load = self._bias[0:6]
+        tau = self._bias[self.vadr].copy()
+        for leg, share in (("left", share_left), ("right", 1.0 - share_left)):
+            if share <= 0.0:
+                continue
+            mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self.sites[leg])
+            wrench = np.linalg.solve(self._jac[:, 0:6].T, share * base_load)
+            tau -= self._jac[:, self.vadr].T @ wrench
+        return tau
+
+
+def stand_pose(ik: LegIK, posture: PostureModel, feet: dict[str, np.ndarray], hip_height: float):
+    """(q, base, com): standing on ``feet`` with the COM above their midpoint."""
+    mid = (feet["left"] + feet["right"]) / 2.0
+    base = np.array([mid[0], mid[1], hip_height])
+    for _ in range(4):
+        q = ik.solve(base, feet["left"], feet["right"])
+        com = posture.com(base, q)
+        base[:2] += mid[:2] - com[:2]
+    q = ik.solve(base, feet["left"], feet["right"])
+    return q, base, posture.com(base, q)
+
+
+def left_share(support: Support, feet: dict[str, np.ndarray], zmp_ref: np.ndarray) -> float:
+    """Fraction of the weight on the left sole: from the ZMP reference between the soles."""
+    if support != Support.DOUBLE:
+        return 1.0 if support == Support.LEFT else 0.0
+    a, b = feet["right"][:2], feet["left"][:2]
+    ab = b - a
+    s = float(np.dot(zmp_ref - a, ab) / max(float(np.dot(ab, ab)), 1e-9))
+    return min(max(s, 0.0), 1.0)

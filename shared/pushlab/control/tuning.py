@@ -1,0 +1,64 @@
+"""The controller's tuned constants, each with its unit (the README's tables depend on them).
+
+Gains of the stabiliser live in ``StabilizerGains``; the analytic recovery bounds (step reach,
+torso range) in ``recovery.capturability``; detection thresholds in ``recovery.detector``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# -- servos (LEG_JOINTS order: hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll) --------
+#: Servo stiffness of each leg joint while walking, N m / rad.
+KP_LEG = np.array([1500.0, 5000.0, 5000.0, 5000.0, 3000.0, 2500.0])
+#: Servo damping of each leg joint, N m s / rad.
+KD_LEG = np.array([15.0, 40.0, 40.0, 40.0, 25.0, 20.0])
+#: Stance ankle (pitch and roll) stiffness while a capture step swings, N m / rad.
+STEP_STANCE_ANKLE_KP = 2500.0
+
+# -- pattern ---------------------------------------------------------------------------------------
+#: Preview horizon of the ZMP preview controller, s.
+PREVIEW_HORIZON_S = 1.6
+#: Time constant of the trunk-to-COM offset learnt from the measured COM while walking, s.
+COM_ADAPT_S = 3.0
+#: A planned step that lands at least this far off its target moves the rest of the plan with it, m.
+FOLLOW_LANDING_MIN_M = 0.015
+#: Time constant of the heading control's hip yaw offsets, s.
+HEADING_SMOOTH_S = 0.05
+
+# -- recovery --------------------------------------------------------------------------------------
+#: After a push (and after each escalation): COM-offset learning paused, strategy reported, s.
+RECOVERY_WINDOW_S = 2.0
+#: The strategy is chosen when the push is over, or this long after its detection, s.
+DECIDE_AFTER_S = 0.06
+#: Fraction of the CoP's reach (to the safe sole edge) the ankle strategy is trusted with.
+ANKLE_USE = 0.8
+#: With the hip allowed, a capture step follows only if the capture point still runs away this
+#: long after the hip started, s.
+STEP_RECHECK_S = 0.05
+#: A re-decision acts only on capture-point errors within this angle of the push's direction, deg.
+REDECIDE_CONE_DEG = 60.0
+#: While recovering in double support, each loaded sole's CoP is driven to its centre:
+#: rad/s of ankle angle per m of CoP error (0 while walking unpushed).
+RECOVERY_DS_ANKLE_GAIN = 1.0
+#: While recovering, the weight-split (foot force difference) control runs this many times faster.
+RECOVERY_FORCE_GAIN = 3.0
+#: Double support after a capture step (the weight moves over the new sole), s.
+RECOVERY_DS_S = 0.45
+#: After a capture step and its double support: stand this long before walking on, s.
+PAUSE_AFTER_STEP_S = 0.5
+#: Swing apex of a capture step, m.
+RECOVERY_SWING_HEIGHT_M = 0.04
+#: Capture steps per push, at most.
+MAX_RECOVERY_STEPS = 4
+#: Swing duration of a capture step, s.
+MIN_RECOVERY_SWING_S = 0.25
+MAX_RECOVERY_SWING_S = 0.40
+#: Fraction of the weight on a swing sole that means it has landed.
+TOUCHDOWN_FRACTION = 0.15
+#: A swing that meets the floor is taken as landed only past this fraction of its duration.
+EARLY_TOUCHDOWN_FROM = 0.4
+#: The hip torque limit used by the hip strategy, fraction of the joint's limit (per loaded hip).
+HIP_TORQUE_USE = 0.9
+#: The swing sole centre stays this far to its own side of the stance sole centre, m.
+MIN_LATERAL_GAP_M = 0.13
