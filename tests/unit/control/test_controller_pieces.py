@@ -1,0 +1,151 @@
+"""The controller's pieces on their own: footstep planner, pattern, posture, capture-step planning,
+heading, and the controller's tick order on a real episode."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pushlab import robot
+from pushlab.config import GAITS, GRAVITY
+from pushlab.control.footsteps import plan_walk, swing_sole
+from pushlab.control.heading import HeadingControl
+from pushlab.control.pattern import WalkPattern
+from pushlab.control.posture import HIP_YAW, LEG_SLICE, LegIK, PostureModel, left_share, stand_pose
+from pushlab.control.recovery.capturability import MAX_STEP_LENGTH_M
+from pushlab.control.recovery.step import capture_swing, replan, touchdown_swing
+from pushlab.control.tuning import MAX_RECOVERY_SWING_S, PAUSE_AFTER_STEP_S, RECOVERY_DS_S
+from pushlab.vocabulary import Support
+
+GAIT = GAITS["normal"]
+DT = 0.005
+
+
+def feet0() -> dict[str, np.ndarray]:
+    w = GAIT.step_width / 2.0
+    return {"left": np.array([0.0, w, 0.0]), "right": np.array([0.0, -w, 0.0])}
+
+
+def test_the_planner_alternates_legs_advancing_one_step_length_and_ends_beside():
+    plan = plan_walk(GAIT, 6, 0.25)
+    singles = [p for p in plan.phases if p.kind == "single"]
+    assert len(singles) == 6
+    assert [p.stance for p in singles] == ["left", "right"] * 3
+    assert all(p.t0 < p.t1 for p in plan.phases)
+    assert all(a.t1 == pytest.approx(b.t0) for a, b in zip(plan.phases, plan.phases[1:], strict=False))
+    lead = [p.swing_to[0] - p.zmp_from[0] for p in singles[:-1]]
+    assert lead == pytest.approx([GAIT.step_length(0.25)] * 5)
+    last = singles[-1]
+    assert last.swing_to[0] == pytest.approx(last.zmp_from[0])  # the last step closes beside
+
+
+def test_swing_sole_lifts_off_and_lands_on_its_target():
+    plan = plan_walk(GAIT, 4, 0.25)
+    ph = next(p for p in plan.phases if p.kind == "single")
+    hor0, start = swing_sole(ph, ph.t0, GAIT.swing_height)
+    hor_mid, mid = swing_sole(ph, 0.5 * (ph.t0 + ph.t1), GAIT.swing_height)
+    hor1, end = swing_sole(ph, ph.t1, GAIT.swing_height)
+    assert (hor0, hor_mid, hor1) == pytest.approx((0.0, 0.5, 1.0))
+    assert np.allclose(start[:2], ph.swing_from) and np.allclose(end[:2], ph.swing_to)
+    assert start[2] == end[2] == 0.0 and mid[2] == pytest.approx(GAIT.swing_height)
+
+
+def test_stand_pose_puts_the_com_over_the_feet_midpoint():
+    q, base, com = stand_pose(LegIK(robot.geometry()), PostureModel(), feet0(), GAIT.hip_height)
+    assert np.allclose(com[:2], 0.0, atol=1e-4) and base[2] == GAIT.hip_height
+    assert q.shape == (robot.NUM_JOINTS,) and np.all(np.isfinite(q))
+
+
+def test_gravity_torques_hold_the_weight_through_the_loaded_leg():
+    posture, ik = PostureModel(), LegIK(robot.geometry())
+    q, base, _ = stand_pose(ik, posture, feet0(), GAIT.hip_height)
+    posture.com(base, q)
+    left = posture.gravity_torques(1.0)
+    knee = robot.joint_index("left_knee")
+    assert abs(left[knee]) > 10.0 and abs(left[robot.joint_index("right_knee")]) < abs(left[knee]) / 5
+
+
+def test_left_share_follows_the_zmp_reference_between_the_soles():
+    feet = feet0()
+    assert left_share(Support.LEFT, feet, np.zeros(2)) == 1.0
+    assert left_share(Support.RIGHT, feet, np.zeros(2)) == 0.0
+    assert left_share(Support.DOUBLE, feet, np.zeros(2)) == pytest.approx(0.5)
+    assert left_share(Support.DOUBLE, feet, feet["left"][:2]) == pytest.approx(1.0)
+    assert left_share(Support.DOUBLE, feet, np.array([0.0, -1.0])) == 0.0  # clamped
+
+
+def test_a_landing_off_target_translates_plan_feet_and_pattern_together():
+    pat = WalkPattern(GAIT, 6, 0.25, DT, 0.667, np.zeros(3), feet0())
+    i = next(k for k, p in enumerate(pat.plan.phases) if p.kind == "single")
+    later = [p.zmp_to.copy() for p in pat.plan.phases[i + 1:]]
+    com0, feet_before = pat.preview.state[:, 0].copy(), {k: v.copy() for k, v in pat.feet.items()}
+    landed = pat.plan.phases[i].swing_to + np.array([0.03, -0.02])
+    delta = pat.follow_landing(i, "right", landed)
+    assert np.allclose(delta, [0.03, -0.02])
+    assert all(np.allclose(p.zmp_to, z + delta) for p, z in zip(pat.plan.phases[i + 1:], later, strict=True))
+    assert np.allclose(pat.preview.state[:, 0], com0 + delta)
+    assert all(np.allclose(pat.feet[k][:2], feet_before[k][:2] + delta) for k in pat.feet)
+    assert pat.follow_landing(i, "right", landed + 0.001) is None  # within the dead band
+
+
+def test_a_capture_step_moves_the_foothold_by_the_grown_capture_point_error_within_reach():
+    plan = plan_walk(GAIT, 6, 0.25)
+    i = next(k for k, p in enumerate(plan.phases) if p.kind == "single")
+    ph, feet, omega = plan.phases[i], feet0(), math.sqrt(GRAVITY / 0.667)
+    t = ph.t0 + 0.3 * ph.duration
+    small = capture_swing(plan, i, t, feet, GAIT, np.array([0.01, 0.0]), omega)
+    big = capture_swing(plan, i, t, feet, GAIT, np.array([0.5, 0.0]), omega)
+    assert small.recovery and small.stance == ph.stance and small.t0 == t
+    assert small.swing_to[0] - ph.swing_to[0] == pytest.approx(0.01 * math.exp(omega * small.duration))
+    assert big.swing_to[0] - feet[ph.stance][0] == pytest.approx(MAX_STEP_LENGTH_M)
+    assert small.duration <= MAX_RECOVERY_SWING_S and small.swing_z0 > 0.0  # redirected in the air
+
+
+def test_the_walk_is_replanned_after_a_capture_step_with_its_double_support_and_pause():
+    plan = plan_walk(GAIT, 6, 0.25)
+    i = next(k for k, p in enumerate(plan.phases) if p.kind == "single")
+    swing = capture_swing(plan, i, plan.phases[i].t0 + 0.1, feet0(), GAIT, np.array([0.05, 0.0]), 3.8)
+    new = replan(plan, i, swing, GAIT, 0.25, steps_left=3)
+    assert new.phases[:i] == plan.phases[:i] and new.phases[i] is swing
+    ds = new.phases[i + 1]
+    assert ds.kind == "double" and ds.duration == pytest.approx(RECOVERY_DS_S)
+    assert sum(p.kind == "single" for p in new.phases[i + 1:]) >= 3
+    assert new.end_time > swing.t1 + RECOVERY_DS_S + PAUSE_AFTER_STEP_S
+
+
+def test_an_early_touchdown_cuts_the_swing_where_it_landed():
+    plan = plan_walk(GAIT, 6, 0.25)
+    ph = next(p for p in plan.phases if p.kind == "single")
+    landed = np.array([0.1, -0.09])
+    cut = touchdown_swing(ph, ph.t0 + 0.2, ph.zmp_from, landed)
+    assert cut.t1 == ph.t0 + 0.2 and cut.recovery and np.array_equal(cut.swing_to, landed)
+
+
+def test_heading_control_turns_the_stance_hip_against_the_trunk_yaw():
+    ctl = HeadingControl(gain=1.0, dt=DT)
+    yaw = 0.1
+    quat = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+    q = np.zeros(robot.NUM_JOINTS)
+    for _ in range(200):
+        q[:] = 0.0
+        ctl.apply(quat, Support.LEFT, 0.5, q)
+    assert q[LEG_SLICE["left"].start + HIP_YAW] == pytest.approx(yaw, rel=1e-3)
+    assert q[LEG_SLICE["right"].start + HIP_YAW] < 0.0  # the swing sole lands along the path
+
+
+def test_the_controller_walks_its_plan_and_reports_the_supervisors_strategy():
+    from pushlab.episode.runner import Episode, EpisodeConfig
+
+    ep = Episode(EpisodeConfig(gait="normal", steps=8, seed=0,
+                               pushes=[{"level": "impulse", "time_s": 3.4, "impulse_ns": 16.0}]))
+    modes, strategies = [], []
+    while ep.tick():
+        modes.append(ep.controller.supervisor.s.mode)
+        strategies.append(ep.controller.supervisor.strategy)
+    assert not ep.fell and ep.controller.done
+    first = [m for i, m in enumerate(modes) if i == 0 or m != modes[i - 1]]
+    assert first == ["walking", "detected", "recovering", "walking"]
+    assert "step" in strategies and strategies[-1] == "walk"
+    assert ep.controller.recovery_steps >= 1
