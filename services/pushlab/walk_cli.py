@@ -7,33 +7,48 @@ import json
 import re
 import sys
 
-from pushlab.config import GAIT_NAMES, PUSH_LEVEL_NAMES
+from pushlab.config import CONTROL_HZ, DEFAULT_GAIT, GAIT_NAMES, PUSH_LEVEL_NAMES
+from pushlab.episode.config import EpisodeConfig
+from pushlab.vocabulary import PushMode, StrategySet
+from pushlab.world.pushes import PushSpec
 
-PUSH_RE = re.compile(r"^(?P<level>[a-z-]+)@(?P<t>[0-9.]+)(?::(?P<angle>-?[0-9.]+))?$")
+#: ``LEVEL@T[:ANGLE]`` or ``IMPULSE_NS Ns@T[:ANGLE]`` (seconds, degrees; 0 = forward).
+PUSH_RE = re.compile(
+    r"^(?:(?P<impulse>[0-9.]+(?:[eE][-+]?[0-9]+)?)\s*[Nn]s|(?P<level>[a-z-]+))"
+    r"@(?P<t>[0-9.]+)(?::(?P<angle>[-+]?[0-9.]+))?$"
+)
+PUSH_FORMS = "LEVEL@T_SECONDS[:ANGLE_DEG] or IMPULSE_NSNs@T_SECONDS[:ANGLE_DEG]"
+STRATEGY_SET_NAMES: tuple[str, ...] = tuple(s.value for s in StrategySet)
 
 
-def parse_push(text: str):
-    """``LEVEL@T_SECONDS[:ANGLE_DEG]`` -> PushSpec."""
-    from pushlab.world.pushes import PushSpec
-
-    m = PUSH_RE.match(text)
-    if not m or m["level"] not in PUSH_LEVEL_NAMES:
+def parse_push(text: str) -> PushSpec:
+    """``LEVEL@T_SECONDS[:ANGLE_DEG]`` (a ball level) or ``12.5Ns@T_SECONDS[:ANGLE_DEG]`` (an exact
+    impulse in N s) -> a validated PushSpec."""
+    m = PUSH_RE.match(text.strip())
+    if not m:
         raise argparse.ArgumentTypeError(
-            f"push must be LEVEL@T_SECONDS[:ANGLE_DEG] with LEVEL in {', '.join(PUSH_LEVEL_NAMES)}: {text!r}"
+            f"push must be {PUSH_FORMS} with LEVEL in {', '.join(PUSH_LEVEL_NAMES)}: {text!r}"
         )
-    return PushSpec(level=m["level"], time_s=float(m["t"]), angle_deg=float(m["angle"] or 0.0))
+    try:
+        t, angle = float(m["t"]), float(m["angle"] or 0.0)
+        if m["impulse"] is not None:
+            spec = PushSpec(PushMode.IMPULSE, t, angle, impulse_ns=float(m["impulse"]))
+        else:
+            spec = PushSpec(m["level"], t, angle)
+        return spec.validate()
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc}; a push is {PUSH_FORMS}: {text!r}") from None
 
 
 def add_episode_arguments(p: argparse.ArgumentParser) -> None:
-    from pushlab.episode.runner import STRATEGY_SETS
-
-    p.add_argument("--gait", choices=GAIT_NAMES, default="normal")
-    p.add_argument("--steps", type=int, default=10)
+    p.add_argument("--gait", choices=GAIT_NAMES, default=DEFAULT_GAIT)
+    p.add_argument("--steps", type=int, default=EpisodeConfig.steps)
     p.add_argument("--speed", type=float, default=None, help="m/s (default: the gait's)")
-    p.add_argument("--push", action="append", type=parse_push, default=[], metavar="LEVEL@T[:ANGLE]")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--control-hz", type=int, default=200)
-    p.add_argument("--strategies", choices=STRATEGY_SETS, default="ankle+hip+step")
+    p.add_argument("--push", action="append", type=parse_push, default=[], metavar="PUSH",
+                   help=f"a push (repeatable): {PUSH_FORMS}, e.g. medium@2.4:90 or 12.5Ns@2.4:90")
+    p.add_argument("--seed", type=int, default=EpisodeConfig.seed)
+    p.add_argument("--control-hz", type=int, default=CONTROL_HZ)
+    p.add_argument("--strategies", choices=STRATEGY_SET_NAMES, default=StrategySet.ANKLE_HIP_STEP.value)
 
 
 def register(sub, serve_sub) -> None:  # noqa: ARG001
@@ -45,7 +60,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_walk)
     b = sub.add_parser("boundary", help="largest recoverable push per strategy set, next to the analytic bounds")
-    b.add_argument("--gait", choices=GAIT_NAMES, default="normal")
+    b.add_argument("--gait", choices=GAIT_NAMES, default=DEFAULT_GAIT)
     b.add_argument("--direction", type=float, default=0.0, metavar="ANGLE_DEG", help="0 = from behind")
     b.add_argument("--phases", type=int, default=8)
     b.add_argument("--workers", type=int, default=2)
@@ -54,15 +69,13 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     c = sub.add_parser("compare-strategy-choice",
                        help="recovery with the analytic strategy choice vs the classifier's predicted level")
     c.add_argument("--models", required=True, metavar="DIR")
-    c.add_argument("--gait", choices=GAIT_NAMES, default="normal")
+    c.add_argument("--gait", choices=GAIT_NAMES, default=DEFAULT_GAIT)
     c.add_argument("--steps", type=int, default=12)
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=_compare_choice)
 
 
-def config_from_args(args: argparse.Namespace):
-    from pushlab.episode.runner import EpisodeConfig
-
+def config_from_args(args: argparse.Namespace) -> EpisodeConfig:
     return EpisodeConfig(
         gait=args.gait,
         steps=args.steps,
@@ -150,12 +163,10 @@ def _boundary(args: argparse.Namespace) -> int:
 COMPARE_TIMES_S = (2.0, 2.2, 2.4, 2.6, 2.8)  # five phases of a step of the default gait
 
 
-def compare_strategy_choice(models: str, gait: str = "normal", steps: int = 12) -> dict:
+def compare_strategy_choice(models: str, gait: str = DEFAULT_GAIT, steps: int = 12) -> dict:
     """Recovered pushes (each level at five phases, from behind) with each strategy choice."""
     from pushlab.classifier.policy import push_level_policy
-    from pushlab.config import PUSH_LEVEL_NAMES
-    from pushlab.episode.runner import Episode, EpisodeConfig
-    from pushlab.world.pushes import PushSpec
+    from pushlab.episode.runner import Episode
 
     policy = push_level_policy(models)
     out: dict = {"gait": gait, "model_id": policy.model_id, "analytic": {}, "classifier": {}, "predicted": {}}

@@ -1,8 +1,10 @@
-"""Rates, gaits and push levels: the tunable facts of pushlab, each defined once."""
+"""Rates, gaits, push levels and the ball: the tunable facts of pushlab, each defined once."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+
+from pushlab.vocabulary import PushLevel
 
 PHYSICS_HZ = 1000
 CONTROL_HZ = 200  # default; any divisor of PHYSICS_HZ up to PHYSICS_HZ works
@@ -33,9 +35,6 @@ class Gait:
     def step_length(self, speed: float) -> float:
         return speed * self.step_period
 
-    def with_speed_limits(self, **kw) -> Gait:
-        return replace(self, **kw)
-
 
 GAITS: dict[str, Gait] = {
     "normal": Gait("normal", hip_height=0.60),
@@ -45,28 +44,31 @@ GAITS: dict[str, Gait] = {
     "crouch4": Gait("crouch4", hip_height=0.52),
 }
 GAIT_NAMES: tuple[str, ...] = tuple(GAITS)
+DEFAULT_GAIT = "normal"
 
 
 @dataclass(frozen=True)
-class PushLevel:
-    """A named push: a ball of ``ball_mass`` kg launched at a speed drawn from the range."""
+class BallLevel:
+    """The ball of a push level: launched at a speed drawn from ``[speed_min, speed_max]``."""
 
-    name: str
-    speed_min: float  # m/s
+    level: PushLevel
+    speed_min: float  # m/s, relative to the trunk
     speed_max: float  # m/s
 
 
+#: The rigid ball of the ball pushes (``pushlab.world.push_delivery``).
 BALL_MASS_KG = 2.0
-BALL_START_DISTANCE_M = 0.25  # from the trunk surface, along the push direction
-BALL_HEIGHT_ABOVE_HIP_M = 0.25  # where on the torso the ball hits
+BALL_GAP_M = 0.03  # the ball starts this far from the trunk surface, along the push direction
+BALL_HIT_HEIGHT_M = 0.25  # where it hits: this far above the hip axis (the middle of the torso box)
 BALL_PARK_AFTER_S = 0.3  # the ball is parked again this long after launch
 
-PUSH_LEVELS: dict[str, PushLevel] = {
-    "low": PushLevel("low", 1.5, 2.0),
-    "medium": PushLevel("medium", 3.0, 3.5),
-    "medium-high": PushLevel("medium-high", 4.5, 5.0),
-    "high": PushLevel("high", 6.5, 7.0),
+PUSH_LEVELS: dict[PushLevel, BallLevel] = {
+    PushLevel.LOW: BallLevel(PushLevel.LOW, 1.5, 2.0),
+    PushLevel.MEDIUM: BallLevel(PushLevel.MEDIUM, 3.0, 3.5),
+    PushLevel.MEDIUM_HIGH: BallLevel(PushLevel.MEDIUM_HIGH, 4.5, 5.0),
+    PushLevel.HIGH: BallLevel(PushLevel.HIGH, 6.5, 7.0),
 }
-PUSH_LEVEL_NAMES: tuple[str, ...] = tuple(PUSH_LEVELS)
+#: The level names as plain strings (pydantic ``Literal`` choices, argparse choices).
+PUSH_LEVEL_NAMES: tuple[str, ...] = tuple(level.value for level in PUSH_LEVELS)
 #: Duration of the exact-impulse push mode (a constant force on the trunk over this window).
 IMPULSE_WINDOW_S = 0.05

@@ -14,7 +14,7 @@ import pytest
 from pushlab.analysis.dataset.generate import generate
 from pushlab.analysis.dataset.store import read_manifest, read_rows
 from pushlab.analysis.features import SENSED_FLOAT_COLUMNS
-from pushlab.world.support import REGIONS
+from pushlab.vocabulary import Region
 
 N = 4
 
@@ -56,7 +56,7 @@ def test_pool_resume_and_dask_agree(tmp_path):
     for r in a:
         assert r["n_ticks"] == len(r["t"]) > 100
         assert all(len(r[c]) == r["n_ticks"] for c in SENSED_FLOAT_COLUMNS)
-        assert r["region"] in REGIONS and r["strategy"] in ("none", "ankle", "hip", "step")
+        assert r["region"] in list(Region) and r["strategy"] in ("none", "ankle", "hip", "step")
     out = subprocess.run(
         [sys.executable, "-m", "pushlab.cli", "dataset", "export-csv", "--dataset", str(local), "--out",
          str(tmp_path / "paper.csv"), "--json"], check=True, capture_output=True, text=True,

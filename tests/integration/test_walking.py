@@ -61,10 +61,10 @@ def test_same_seed_same_trajectory_hash_and_different_seed_differs():
 def test_ball_push_impulse_is_the_balls_momentum_change_and_moves_the_com():
     ep = Episode(EpisodeConfig(steps=6, control_hz=1000, pushes=[PushSpec("medium", 2.0, 0.0)]))
     w = ep.world
-    adr = w.ball_vadr
+    adr = w.delivery.ball_vadr
     velocities = []
     while ep.tick():
-        if w.data.qpos[w.ball_qadr + 2] > -1.0:  # ball in flight (not parked)
+        if w.data.qpos[w.delivery.ball_qadr + 2] > -1.0:  # ball in flight (not parked)
             velocities.append(w.data.qvel[adr : adr + 3].copy())
         if w.pushes:
             break

@@ -16,9 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pushlab import robot
-from pushlab.config import GAITS, PUSH_LEVEL_NAMES
+from pushlab.config import DEFAULT_GAIT, GAITS, PUSH_LEVEL_NAMES
 from pushlab.control.recovery.capturability import bounds
-from pushlab.episode.runner import STRATEGY_SETS, EpisodeConfig, run_episode
+from pushlab.episode.runner import EpisodeConfig, run_episode
+from pushlab.vocabulary import PushMode, Strategy, StrategySet, Support
 from pushlab.world.pushes import PushSpec
 
 FIRST_PUSH_S = 2.0  # the walk is established by then
@@ -46,7 +47,7 @@ def recovers(probe: Probe, impulse: float) -> bool:
         gait=probe.gait,
         steps=STEPS,
         strategies=probe.strategies,
-        pushes=[PushSpec("impulse", probe.time_s, probe.angle_deg, impulse_ns=impulse)],
+        pushes=[PushSpec(PushMode.IMPULSE, probe.time_s, probe.angle_deg, impulse_ns=impulse)],
     )
     return bool(run_episode(cfg).summary()["pushes"][0]["recovered"])
 
@@ -66,7 +67,7 @@ def largest_recoverable_impulse(probe: Probe) -> float:
 
 def nominal_offsets(gait: str, times: list[float], angle_deg: float) -> dict[float, tuple[float, bool]]:
     """(capture point ahead of the stance sole along the push, double support?) at each push time."""
-    r = run_episode(EpisodeConfig(gait=gait, steps=STEPS, strategies="none"))
+    r = run_episode(EpisodeConfig(gait=gait, steps=STEPS, strategies=StrategySet.NONE))
     log = r.log
     u = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))])
     out = {}
@@ -74,25 +75,27 @@ def nominal_offsets(gait: str, times: list[float], angle_deg: float) -> dict[flo
         i = int(np.searchsorted(log["t"], t))
         support = str(log["support"][i])
         zmp_ref = log["zmp_ref"][i]
-        out[t] = (float(np.dot(log["capture_point"][i] - zmp_ref, u)), support == "double")
+        out[t] = (float(np.dot(log["capture_point"][i] - zmp_ref, u)), support == Support.DOUBLE)
     return out
 
 
-BANDS = ("ankle", "hip", "step1", "step_inf")
+#: The analytic bounds (the keys of ``Bounds.as_dv``), weakest first.
+BANDS: tuple[str, ...] = (Strategy.ANKLE, Strategy.HIP, "step1", "step_inf")
+BEYOND = "beyond"  # a push past every analytic bound
 
 
 def level_impulses(gait: str, angle_deg: float = 0.0) -> dict[str, float]:
     """The impulse (N s) each ball level delivers, measured on the standing robot."""
     out = {}
     for level in PUSH_LEVEL_NAMES:
-        cfg = EpisodeConfig(gait=gait, steps=0, strategies="none", pushes=[PushSpec(level, 0.5, angle_deg)])
+        cfg = EpisodeConfig(gait=gait, steps=0, strategies=StrategySet.NONE, pushes=[PushSpec(level, 0.5, angle_deg)])
         out[level] = float(run_episode(cfg).summary()["pushes"][0]["impulse_ns"])
     return out
 
 
 def band(dv: float, analytic: dict[str, float]) -> str:
     """The weakest analytic strategy whose bound covers a COM velocity change (else ``beyond``)."""
-    return next((name for name in BANDS if dv <= analytic[name]), "beyond")
+    return next((name for name in BANDS if dv <= analytic[name]), BEYOND)
 
 
 def level_calibration(gait: str, per_phase: dict, mass: float, angle_deg: float = 0.0) -> dict:
@@ -105,15 +108,15 @@ def level_calibration(gait: str, per_phase: dict, mass: float, angle_deg: float 
     for level, impulse in level_impulses(gait, angle_deg).items():
         dv = impulse / mass
         bands = {t: band(dv, entry["analytic"]) for t, entry in per_phase.items()}
-        counts = {name: sum(b == name for b in bands.values()) for name in (*BANDS, "beyond")}
+        counts = {name: sum(b == name for b in bands.values()) for name in (*BANDS, BEYOND)}
         out[level] = {"impulse_ns": impulse, "dv_mps": dv, "band_per_phase": bands, "phases_per_band": counts}
     return out
 
 
-def boundary(gait: str = "normal", angle_deg: float = 0.0, phases: int = 8, workers: int = 2) -> dict:
+def boundary(gait: str = DEFAULT_GAIT, angle_deg: float = 0.0, phases: int = 8, workers: int = 2) -> dict:
     mass = robot.geometry().mass
     times = push_times(gait, phases)
-    probes = [Probe(gait, s, t, angle_deg) for s in STRATEGY_SETS for t in times]
+    probes = [Probe(gait, s, t, angle_deg) for s in StrategySet for t in times]
     with ProcessPoolExecutor(max_workers=workers) as pool:
         impulses = list(pool.map(largest_recoverable_impulse, probes))
     from pushlab.control.controller import WalkingController  # z_c of the gait, as the controller uses it
@@ -130,10 +133,8 @@ def boundary(gait: str = "normal", angle_deg: float = 0.0, phases: int = 8, work
         b = bounds(z_c, angle_deg, double_support=double, step_width=GAITS[gait].step_width)
         per_phase[f"{t:.3f}"]["analytic"] = b.as_dv(offset)
         per_phase[f"{t:.3f}"]["capture_point_offset_m"] = offset
-    measured = {s: min(per_phase[k]["measured"][s] for k in per_phase) for s in STRATEGY_SETS}
-    analytic = {
-        name: min(per_phase[k]["analytic"][name] for k in per_phase) for name in ("ankle", "hip", "step1", "step_inf")
-    }
+    measured = {s: min(per_phase[k]["measured"][s] for k in per_phase) for s in StrategySet}
+    analytic = {name: min(per_phase[k]["analytic"][name] for k in per_phase) for name in BANDS}
     standing = bounds(z_c, angle_deg, double_support=True, step_width=GAITS[gait].step_width).as_dv()
     return {
         "gait": gait,

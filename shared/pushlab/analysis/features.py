@@ -25,7 +25,7 @@ import numpy as np
 
 from pushlab.config import GAIT_NAMES, GAITS
 from pushlab.robot import CLASSIFIED_JOINTS
-from pushlab.world.support import REGIONS
+from pushlab.vocabulary import Region
 
 TASKS: tuple[str, ...] = ("gait", "push", "region")
 #: The dataset column each task predicts.
@@ -190,7 +190,7 @@ _PUSH_JOINT_STATS = ("range", "mean", "peak_dev", "peak_vel", "settle_s")
 PUSH_FEATURES: tuple[str, ...] = (
     *(f"{j}_{s}" for j in CLASSIFIED_JOINTS for s in _PUSH_JOINT_STATS),
     "zmp_excursion",
-    *(f"dwell_{r}" for r in REGIONS),
+    *(f"dwell_{r}" for r in Region),
     "impact_dv",
     "accel_peak",
     "accel_peak_dev",
@@ -260,7 +260,7 @@ def push_features(ep: Episode) -> np.ndarray:
     ).ravel()
     zerr = np.linalg.norm(ep.zmp[w] - ep.zmp_ref[w], axis=1)
     wr = ep.region[(ep.t >= ep.t[k0]) & (ep.t <= ep.t[k0] + REGION_WINDOW_S)]
-    dwell = [float(np.mean(wr == r)) for r in REGIONS]
+    dwell = [float(np.mean(wr == r)) for r in Region]
     acc_dev = np.linalg.norm(ep.accel[w, :2] - _delayed(ep.accel[:, :2], lag)[w], axis=1)
     vel_jump = np.linalg.norm(ep.com_vel[w, :2] - _delayed(ep.com_vel[:, :2], lag)[w], axis=1)
     z_before = _delayed(ep.com[:, 2], lag)[w]

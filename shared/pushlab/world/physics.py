@@ -1,60 +1,30 @@
-"""The plant: the MuJoCo world of the biped and the ball, its sensors and its measurements.
+"""The plant: the MuJoCo world of the biped and the ball, and what the robot senses.
 
 The world knows no control law. ``step(command)`` applies a joint command (servo targets,
 stiffness, damping, feed-forward torque) for one control period of physics at ``PHYSICS_HZ``
-and returns what the robot senses. Pushes are scheduled and delivered here: a rigid ball
-launched at the trunk, or an exact impulse (a constant force over ``IMPULSE_WINDOW_S``).
+and returns what the robot senses (``RobotState``). Pushes are scheduled here and delivered by
+``pushlab.world.push_delivery``; ``measure()`` gives the support polygon, region and margins
+(``pushlab.world.measurement``) of the last sensed state.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
 
 import mujoco
 import numpy as np
 
 from pushlab import robot
-from pushlab.config import (
-    BALL_MASS_KG,
-    BALL_PARK_AFTER_S,
-    CONTACT_FRACTION,
-    CONTROL_HZ,
-    FALL_HEIGHT_M,
-    GRAVITY,
-    IMPULSE_WINDOW_S,
-    PHYSICS_HZ,
-    PUSH_LEVELS,
-    SAFE_MARGIN_M,
-)
+from pushlab.config import CONTACT_FRACTION, CONTROL_HZ, FALL_HEIGHT_M, GRAVITY, PHYSICS_HZ
 from pushlab.state import JointCommand, RobotState
+from pushlab.world.measurement import ZmpMeasurement, measure
+from pushlab.world.push_delivery import PushDelivery
 from pushlab.world.pushes import PushRecord, PushSpec
-from pushlab.world.support import classify_region, signed_distance, support_polygon
-
-BALL_PARK = np.array([0.0, 0.0, -5.0])
-BALL_GAP_M = 0.03  # the ball starts this far from the trunk surface
-BALL_HIT_HEIGHT_M = 0.25  # above the hip axis: middle of the torso box
-
-
-@dataclass
-class ZmpMeasurement:
-    zmp: list[float] | None
-    zmp_ref: list[float]
-    support_polygon: list[list[float]]  # soles in contact (unshrunk)
-    safe_polygon: list[list[float]]  # soles shrunk by SAFE_MARGIN_M
-    region: str
-    margin: float | None  # distance of the ZMP inside the soles' polygon (negative outside)
-    safe_margin: float | None  # distance inside the safe polygon
-    capture_point: list[float]
-    cp_margin: float | None  # distance of the capture point inside the soles' polygon (negative outside)
-    com: list[float]
-    contact: list[bool]
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 class World:
+    """The biped and the ball in MuJoCo: actuation, physics, pushes and sensing."""
+
     def __init__(self, control_hz: int = CONTROL_HZ):
         if PHYSICS_HZ % control_hz:
             raise ValueError(f"control rate {control_hz} Hz must divide the physics rate {PHYSICS_HZ} Hz")
@@ -70,10 +40,6 @@ class World:
         self.servo_act = m.actuator_actadr[self.servo]
         self.ff = np.array([m.actuator(n + robot.FF_SUFFIX).id for n in robot.JOINT_NAMES])
         self.trunk = m.body(robot.ROOT_BODY).id
-        self.ball = m.body(robot.BALL_BODY).id
-        self.ball_qadr = m.joint(robot.BALL_BODY).qposadr[0]
-        self.ball_vadr = m.joint(robot.BALL_BODY).dofadr[0]
-        self.ball_geom = m.geom(robot.BALL_BODY).id
         self.floor = m.geom(robot.FLOOR_GEOM).id
         self.sole_geom = {leg: m.geom(g).id for leg, g in robot.SOLE_GEOMS.items()}
         self.geom_leg = {gid: leg for leg, gid in self.sole_geom.items()}
@@ -83,11 +49,8 @@ class World:
         self.weight = self.geo.mass * GRAVITY
         self._force6 = np.zeros(6)
         self.seq = 0
-        self.pending: list[PushSpec] = []
-        self.pushes: list[PushRecord] = []
-        self._active: dict | None = None
+        self.delivery = PushDelivery(m, self.data)
         self._zmp_ref = [0.0, 0.0]
-        self._rng = np.random.default_rng(0)
         self._gains: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- lifecycle -----------------------------------------------------------------------------
@@ -100,11 +63,8 @@ class World:
         d.qpos[3:7] = initial.base_quat
         d.qpos[self.qadr] = initial.q
         d.act[self.servo_act] = initial.q
-        self._park_ball()
+        self.delivery.reset(seed)
         self.seq = 0
-        self.pending, self.pushes, self._active = [], [], None
-        self._rng = np.random.default_rng(seed)
-        self._hold = np.asarray(initial.q, dtype=float)
         mujoco.mj_forward(m, d)
         return self.sense()
 
@@ -141,117 +101,25 @@ class World:
     def advance(self, cmd: JointCommand) -> None:
         """The physics of one control period under ``cmd`` (pushes included), without sensing."""
         self.apply(cmd)
-        self._start_pushes()
+        self.delivery.start()
         mujoco.mj_step(self.model, self.data, nstep=self.nstep)
-        self._update_pushes()
+        self.delivery.update()
         mujoco.mj_forward(self.model, self.data)
         self.seq += 1
 
     # -- pushes --------------------------------------------------------------------------------
     def schedule_push(self, spec: PushSpec) -> None:
-        spec.validate()
-        self.pending.append(spec)
-        self.pending.sort(key=lambda p: p.time_s)
+        self.delivery.schedule(spec)
 
-    def _heading(self) -> float:
-        mat = self.data.xmat[self.trunk]
-        return math.atan2(mat[3], mat[0])
+    @property
+    def pending(self) -> list[PushSpec]:
+        """Pushes scheduled and not yet started, earliest first."""
+        return self.delivery.pending
 
-    def _start_pushes(self) -> None:
-        if self._active is not None or not self.pending or self.pending[0].time_s > self.t + 1e-9:
-            return
-        spec = self.pending.pop(0)
-        d = self.data
-        ang = self._heading() + math.radians(spec.angle_deg)
-        direction = np.array([math.cos(ang), math.sin(ang), 0.0])
-        mujoco.mj_subtreeVel(self.model, d)
-        com_vel = d.subtree_linvel[self.trunk].copy()
-        act = {"spec": spec, "dir": direction, "t0": self.t, "com_vel0": com_vel, "contact": False}
-        if spec.impulse_ns is not None:
-            act["mode"] = "impulse"
-            act["force"] = direction * (spec.impulse_ns / IMPULSE_WINDOW_S)
-            act["speed"] = 0.0
-            d.xfrc_applied[self.trunk, 0:3] = act["force"]
-        else:
-            lvl = PUSH_LEVELS[spec.level]
-            speed = (
-                spec.speed_mps
-                if spec.speed_mps is not None
-                else self._rng.uniform(lvl.speed_min, lvl.speed_max)
-            )
-            act["mode"] = "ball"
-            act["speed"] = float(speed)
-            self._launch_ball(direction, float(speed))
-            act["ball_v0"] = d.qvel[self.ball_vadr : self.ball_vadr + 3].copy()
-        self._active = act
-
-    def _launch_ball(self, direction: np.ndarray, speed: float) -> None:
-        d = self.data
-        rot = d.xmat[self.trunk].reshape(3, 3)
-        target = d.xpos[self.trunk] + rot @ np.array([0.0, 0.0, BALL_HIT_HEIGHT_M])
-        torso = self.model.geom("torso")
-        local = rot.T @ direction
-        hx, hy = torso.size[0], torso.size[1]
-        to_surface = min(hx / max(abs(local[0]), 1e-9), hy / max(abs(local[1]), 1e-9))
-        radius = self.model.geom_size[self.ball_geom][0]
-        start = target - direction * (to_surface + radius + BALL_GAP_M)
-        trunk_vel = d.qvel[0:3].copy()
-        trunk_vel[2] = 0.0
-        d.qpos[self.ball_qadr : self.ball_qadr + 3] = start
-        d.qpos[self.ball_qadr + 3 : self.ball_qadr + 7] = [1.0, 0.0, 0.0, 0.0]
-        d.qvel[self.ball_vadr : self.ball_vadr + 6] = 0.0
-        d.qvel[self.ball_vadr : self.ball_vadr + 3] = trunk_vel + direction * speed
-
-    def _park_ball(self) -> None:
-        d = self.data
-        d.qpos[self.ball_qadr : self.ball_qadr + 3] = BALL_PARK
-        d.qpos[self.ball_qadr + 3 : self.ball_qadr + 7] = [1.0, 0.0, 0.0, 0.0]
-        d.qvel[self.ball_vadr : self.ball_vadr + 6] = 0.0
-
-    def _ball_touching(self) -> bool:
-        d = self.data
-        g1 = d.contact.geom1[: d.ncon]
-        g2 = d.contact.geom2[: d.ncon]
-        return bool(np.any((g1 == self.ball_geom) | (g2 == self.ball_geom)))
-
-    def _update_pushes(self) -> None:
-        act = self._active
-        if act is None:
-            return
-        d = self.data
-        elapsed = self.t - act["t0"]
-        if act["mode"] == "impulse":
-            if elapsed < IMPULSE_WINDOW_S - 1e-9:
-                return
-            d.xfrc_applied[self.trunk, 0:3] = 0.0
-            impulse_vec = act["force"] * IMPULSE_WINDOW_S
-        else:
-            touching = self._ball_touching()
-            act["contact"] |= touching
-            if not (act["contact"] and not touching) and elapsed < BALL_PARK_AFTER_S:
-                return
-            v_now = d.qvel[self.ball_vadr : self.ball_vadr + 3].copy()
-            impulse_vec = BALL_MASS_KG * (act["ball_v0"] - v_now)
-            self._park_ball()
-        mujoco.mj_forward(self.model, d)
-        mujoco.mj_subtreeVel(self.model, d)
-        com_vel = d.subtree_linvel[self.trunk].copy()
-        spec: PushSpec = act["spec"]
-        self.pushes.append(
-            PushRecord(
-                level=spec.level,
-                time_s=float(act["t0"]),
-                angle_deg=float(spec.angle_deg),
-                mode=act["mode"],
-                ball_speed_mps=act["speed"],
-                impulse_ns=float(np.dot(impulse_vec, act["dir"])),
-                impulse_vec=[float(v) for v in impulse_vec],
-                delta_v_mps=float(np.dot(com_vel - act["com_vel0"], act["dir"])),
-                com_vel_before=[float(v) for v in act["com_vel0"]],
-                com_vel_after=[float(v) for v in com_vel],
-            )
-        )
-        self._active = None
+    @property
+    def pushes(self) -> list[PushRecord]:
+        """Pushes delivered so far, as measured."""
+        return self.delivery.delivered
 
     # -- sensing and measuring -----------------------------------------------------------------
     def _contact_forces(self):
@@ -325,27 +193,17 @@ class World:
         g = self.geo
         soles = self.soles_in_contact()
         zmp = None if self._last_zmp is None else (float(self._last_zmp[0]), float(self._last_zmp[1]))
-        poly = support_polygon(soles, g.sole_half_length, g.sole_half_width)
-        safe = support_polygon(soles, g.sole_half_length, g.sole_half_width, SAFE_MARGIN_M)
         d = self.data
-        com = d.subtree_com[self.trunk]
-        vel = d.subtree_linvel[self.trunk]
-        omega = math.sqrt(GRAVITY / max(float(com[2]), 1e-3))
-        has = zmp is not None and poly is not None
-        safe_margin = signed_distance(safe, zmp) if has else None
-        cp = (float(com[0] + vel[0] / omega), float(com[1] + vel[1] / omega))
-        return ZmpMeasurement(
-            zmp=None if zmp is None else list(zmp),
-            zmp_ref=list(self._zmp_ref),
-            support_polygon=[] if poly is None else [list(p) for p in poly],
-            safe_polygon=[] if safe is None else [list(p) for p in safe],
-            region=classify_region(zmp, soles, safe, safe_margin=safe_margin) if has else "outside",
-            margin=signed_distance(poly, zmp) if has else None,
-            safe_margin=safe_margin,
-            capture_point=list(cp),
-            cp_margin=signed_distance(poly, cp) if poly is not None else None,
-            com=com.tolist(),
-            contact=[bool(self._last_force[leg] > CONTACT_FRACTION * self.weight) for leg in robot.LEGS],
+        contact = [bool(self._last_force[leg] > CONTACT_FRACTION * self.weight) for leg in robot.LEGS]
+        return measure(
+            soles,
+            zmp,
+            self._zmp_ref,
+            d.subtree_com[self.trunk],
+            d.subtree_linvel[self.trunk],
+            contact,
+            g.sole_half_length,
+            g.sole_half_width,
         )
 
     def body_poses(self) -> dict[str, tuple[list[float], list[float]]]:

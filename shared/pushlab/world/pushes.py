@@ -2,7 +2,7 @@
 was delivered (``PushRecord``).
 
 A push is a named ball level, or an exact impulse (``impulse_ns`` set; its ``level`` is then
-``"impulse"``). The CLI, the episode configuration, the world and the Zenoh requests all build
+``PushMode.IMPULSE``). The CLI, the episode configuration, the world and the Zenoh requests all build
 a ``PushSpec`` and call ``validate()``, so a push accepted in one place is accepted in all.
 """
 
@@ -11,14 +11,16 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from pushlab.vocabulary import PushLevel, PushMode
+from pushlab.config import PUSH_LEVEL_NAMES
+from pushlab.vocabulary import PushMode
 
 #: Bounds of a push request (s, deg, m/s, N s).
 MAX_PUSH_TIME_S = 3600.0
 MAX_ANGLE_DEG = 360.0
 MAX_BALL_SPEED_MPS = 20.0
 MAX_IMPULSE_NS = 500.0
-LEVEL_NAMES: tuple[str, ...] = (*PushLevel, PushMode.IMPULSE)
+#: The ``level`` of a push: a ball level, or ``impulse`` for an exact impulse.
+LEVEL_NAMES: tuple[str, ...] = (*PUSH_LEVEL_NAMES, PushMode.IMPULSE.value)
 
 
 def _finite_in(name: str, value: object, lo: float, hi: float, lo_open: bool = False) -> None:
@@ -45,8 +47,8 @@ class PushSpec:
     def validate(self) -> PushSpec:
         """Raise ``ValueError`` with the reason unless this is a push the world can deliver."""
         if self.impulse_ns is None:
-            if self.level not in PushLevel.__members__.values():
-                raise ValueError(f"unknown push level {self.level!r}; one of {list(PushLevel)}")
+            if self.level not in PUSH_LEVEL_NAMES:
+                raise ValueError(f"unknown push level {self.level!r}; one of {list(PUSH_LEVEL_NAMES)}")
         else:
             if self.level not in LEVEL_NAMES:
                 raise ValueError(f"unknown push level {self.level!r}; one of {list(LEVEL_NAMES)}")

@@ -1,11 +1,11 @@
 """Support polygons of the soles and the ZMP regions of the paper's Fig. 1.
 
-Regions of a measured ZMP (the paper's dark grey, light grey and green line):
-- ``single_support_safe``: one foot in contact and the ZMP inside its sole shrunk by the margin;
-- ``cog_path``: both feet in contact and the ZMP within ``COG_PATH_BAND_M`` of the segment joining
+Regions (``pushlab.vocabulary.Region``) of a measured ZMP (the paper's dark grey, light grey and green line):
+- ``SINGLE_SUPPORT_SAFE``: one foot in contact and the ZMP inside its sole shrunk by the margin;
+- ``COG_PATH``: both feet in contact and the ZMP within ``COG_PATH_BAND_M`` of the segment joining
   the sole centres (the green line the COG should travel along between the feet);
-- ``double_support_safe``: both feet in contact and the ZMP elsewhere inside the shrunk hull;
-- ``outside``: no contact, or the ZMP outside the shrunk support polygon.
+- ``DOUBLE_SUPPORT_SAFE``: both feet in contact and the ZMP elsewhere inside the shrunk hull;
+- ``OUTSIDE``: no contact, or the ZMP outside the shrunk support polygon.
 
 Polygons are tuples of (x, y) points, counter-clockwise. This runs every control tick on at most
 eight points, so it is plain Python: a library call (qhull) costs more in overhead than the work.
@@ -16,9 +16,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from pushlab.config import COG_PATH_BAND_M, SAFE_MARGIN_M
+from pushlab.config import COG_PATH_BAND_M
+from pushlab.vocabulary import Region
 
-REGIONS: tuple[str, ...] = ("single_support_safe", "double_support_safe", "cog_path", "outside")
 Point = tuple[float, float]
 Sole = tuple[Sequence[float], float]  # (centre x, y[, z]), yaw
 
@@ -108,29 +108,30 @@ def classify_region(
     safe_polygon: Sequence[Point] | None,
     band: float = COG_PATH_BAND_M,
     safe_margin: float | None = None,
-) -> str:
+) -> Region:
     """The Fig. 1 region of a measured ZMP (see the module docstring); ``safe_margin``, the ZMP's
     distance inside ``safe_polygon``, is computed when not given."""
     if zmp is None or safe_polygon is None:
-        return "outside"
+        return Region.OUTSIDE
     if safe_margin is None:
         safe_margin = signed_distance(safe_polygon, zmp)
     if safe_margin < 0.0:
-        return "outside"
+        return Region.OUTSIDE
     if len(soles) == 1:
-        return "single_support_safe"
+        return Region.SINGLE_SUPPORT_SAFE
     a = (float(soles[0][0][0]), float(soles[0][0][1]))
     b = (float(soles[1][0][0]), float(soles[1][0][1]))
     if _segment_distance(zmp, a, b) <= band:
-        return "cog_path"
-    return "double_support_safe"
+        return Region.COG_PATH
+    return Region.DOUBLE_SUPPORT_SAFE
 
 
 __all__ = [
-    "REGIONS",
-    "SAFE_MARGIN_M",
+    "Point",
+    "Sole",
     "classify_region",
     "convex_polygon",
+    "ray_exit_distance",
     "signed_distance",
     "sole_corners",
     "support_polygon",

@@ -2,7 +2,7 @@
 
 Region rule (documented in ``docs/classifier.md``): over the post-push window
 ``[t_push, t_push + REGION_WINDOW_S]`` the per-tick ZMP regions of ``log["region"]`` are counted
-and the label is the region where the ZMP spent the most ticks (ties broken in ``REGIONS``
+and the label is the region where the ZMP spent the most ticks (ties broken in ``Region``
 order); a fall inside the window makes it ``outside``. "Outside if it ever leaves" is not used:
 the measured ZMP of an unpushed walk already touches the sole edge for a few ticks at every heel
 strike, so every episode would be ``outside``. Without a push the whole episode counts.
@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from pushlab.analysis.features import REGION_WINDOW_S
-from pushlab.world.support import REGIONS
+from pushlab.vocabulary import Region
 
 OUTSIDE = "outside"
 
@@ -31,5 +31,5 @@ def region_label(t: np.ndarray, region: Sequence[str], t_push: float | None, fel
         reg = reg[(t >= t_push) & (t <= end)]
     if len(reg) == 0:
         return OUTSIDE
-    counts = [int(np.sum(reg == r)) for r in REGIONS]
-    return REGIONS[int(np.argmax(counts))]
+    counts = [int(np.sum(reg == r)) for r in Region]
+    return list(Region)[int(np.argmax(counts))]

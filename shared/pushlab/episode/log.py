@@ -1,0 +1,184 @@
+"""The per-tick log of an episode (one ``LogRow`` per sensed state), its trajectory hash and its summary.
+
+Shared by the in-process runner and the sim worker, so an episode gives the same log and the same
+``trajectory_sha256`` either way.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import typing
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from pushlab.episode.config import EpisodeConfig
+from pushlab.state import JointCommand, RobotState
+from pushlab.vocabulary import RECOVERY_STRATEGIES, Strategy, StrategySet, Support
+from pushlab.world.measurement import ZmpMeasurement
+
+#: The state fields the trajectory hash covers, in this order, as float64 bytes.
+HASHED_FIELDS: tuple[str, ...] = ("q", "qd", "base_pos", "base_quat", "com", "com_vel")
+#: The strategy column of the first row (no command yet).
+NO_STRATEGY = StrategySet.NONE
+_RANKED: frozenset[str] = frozenset({Strategy.WALK, *RECOVERY_STRATEGIES})
+_NAN2 = (math.nan, math.nan)
+
+
+def _nan_if_none(x: float | None) -> float:
+    return math.nan if x is None else x
+
+
+@dataclass(frozen=True)
+class LogRow:
+    """One tick of the log: the sensed state, the command that produced it, the measurement.
+
+    NaN stands for "no value": the ZMP without contact, the margins without support, the ZMP
+    reference before the first command.
+    """
+
+    t: float
+    q: list[float]
+    qd: list[float]
+    base_pos: list[float]
+    base_quat: list[float]
+    com: list[float]
+    com_vel: list[float]
+    accel: list[float]
+    gyro: list[float]
+    foot_force: list[float]
+    zmp: list[float]
+    zmp_ref: list[float]
+    capture_point: list[float]
+    margin: float
+    safe_margin: float
+    region: str  # Region
+    strategy: str  # Strategy (NO_STRATEGY before the first command)
+    support: str  # Support
+    steps_completed: int
+    recovery_steps: int
+    cp_margin: float
+
+    @classmethod
+    def of(cls, state: RobotState, cmd: JointCommand | None, meas: ZmpMeasurement) -> LogRow:
+        return cls(
+            t=state.t,
+            q=state.q,
+            qd=state.qd,
+            base_pos=state.base_pos,
+            base_quat=state.base_quat,
+            com=state.com,
+            com_vel=state.com_vel,
+            accel=state.accel,
+            gyro=state.gyro,
+            foot_force=state.foot_force,
+            zmp=state.zmp if state.zmp is not None else list(_NAN2),
+            zmp_ref=cmd.zmp_ref if cmd is not None else list(_NAN2),
+            capture_point=meas.capture_point,
+            margin=_nan_if_none(meas.margin),
+            safe_margin=_nan_if_none(meas.safe_margin),
+            region=meas.region,
+            strategy=cmd.strategy if cmd is not None else NO_STRATEGY,
+            support=cmd.support if cmd is not None else Support.DOUBLE,
+            steps_completed=cmd.steps_completed if cmd is not None else 0,
+            recovery_steps=cmd.recovery_steps if cmd is not None else 0,
+            cp_margin=_nan_if_none(meas.cp_margin),
+        )
+
+
+#: The log's columns (``LogRow``'s fields, in order) and the numpy dtype of each column.
+LOG_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(LogRow))
+_ROW_TYPES = typing.get_type_hints(LogRow)
+COLUMN_DTYPES: dict[str, type] = {k: _ROW_TYPES[k] if _ROW_TYPES[k] in (str, int) else float for k in LOG_COLUMNS}
+
+
+class EpisodeLogger:
+    """Per-tick log of an episode and its summary (shared by the in-process runner and the sim)."""
+
+    def __init__(self, cfg: EpisodeConfig):
+        self.cfg = cfg
+        self.rows: dict[str, list] = {k: [] for k in LOG_COLUMNS}
+        self._columns = list(self.rows.values())
+        self._hash = hashlib.sha256()
+
+    def record(self, state: RobotState, cmd: JointCommand | None, meas: ZmpMeasurement) -> None:
+        for column, value in zip(self._columns, _values(LogRow.of(state, cmd, meas)), strict=True):
+            column.append(value)
+        for k in HASHED_FIELDS:
+            self._hash.update(np.asarray(getattr(state, k), dtype=np.float64).tobytes())
+
+    @property
+    def trajectory_sha256(self) -> str:
+        return self._hash.hexdigest()
+
+    def log(self) -> dict[str, np.ndarray]:
+        """The columns as arrays: str columns as numpy strings, int columns as ints, the rest floats."""
+        out = {}
+        for k, v in self.rows.items():
+            dtype = COLUMN_DTYPES[k]
+            out[k] = np.asarray(v, dtype=object).astype(str) if dtype is str else np.asarray(v, dtype=float)
+            if dtype is int:
+                out[k] = out[k].astype(int)
+        return out
+
+    def push_outcomes(self, log: dict, pushes: list, fell: bool) -> list[dict]:
+        records = [p.to_dict() if hasattr(p, "to_dict") else dict(p) for p in pushes]
+        out = []
+        for i, p in enumerate(records):
+            t_next = records[i + 1]["time_s"] if i + 1 < len(records) else math.inf
+            out.append(_push_outcome(log, p, t_next, fell, self.cfg.steps))
+        return out
+
+    def summary(self, pushes: list, fell: bool, wall_time_s: float, extra: dict | None = None) -> dict:
+        log = self.log()
+        after = log["steps_completed"] >= 1  # ticks after the first step
+        safe = log["safe_margin"][after]
+        margin = log["margin"][after]
+        err = log["zmp"][after] - log["zmp_ref"][after]
+        valid = np.all(np.isfinite(err), axis=1)
+        com = log["com"]
+        out = {
+            "gait": self.cfg.gait,
+            "speed_mps": self.cfg.resolved_speed,
+            "steps_planned": self.cfg.steps,
+            "seed": self.cfg.seed,
+            "control_hz": self.cfg.control_hz,
+            "strategies": self.cfg.strategies,
+            "fell": bool(fell),
+            "steps_completed": int(log["steps_completed"][-1]) if len(com) else 0,
+            "sim_time_s": float(log["t"][-1]) if len(com) else 0.0,
+            "wall_time_s": float(wall_time_s),
+            "distance_m": float(np.hypot(*(com[-1, :2] - com[0, :2]))) if len(com) else 0.0,
+            "zmp_in_support_ratio": float(np.mean(np.nan_to_num(safe, nan=-1.0) >= 0.0)) if len(safe) else 0.0,
+            "zmp_margin_min_m": float(np.nanmin(margin)) if np.any(np.isfinite(margin)) else None,
+            "zmp_tracking_rms_m": float(np.sqrt(np.mean(np.sum(err[valid] ** 2, axis=1)))) if valid.any() else None,
+            "pushes": self.push_outcomes(log, pushes, fell),
+            "trajectory_sha256": self.trajectory_sha256,
+        }
+        if extra:
+            out.update(extra)
+        return out
+
+
+def _values(row: LogRow) -> tuple:
+    """The row's values in field order, not copied (``dataclasses.astuple`` deep-copies)."""
+    return tuple(getattr(row, k) for k in LOG_COLUMNS)
+
+
+def _push_outcome(log: dict, push: dict, t_next: float, fell: bool, steps_planned: int) -> dict:
+    """What the controller did about one push: strongest strategy, steps, margin, recovered."""
+    window = (log["t"] >= push["time_s"]) & (log["t"] < t_next)
+    strategies = [s for s in log["strategy"][window] if s in _RANKED]
+    strongest = max(strategies, key=lambda s: Strategy(s).rank, default=Strategy.WALK)
+    steps = log["recovery_steps"][window]
+    margin = log["cp_margin"][window]
+    out = dict(push)
+    out["strategy"] = Strategy.ANKLE if strongest == Strategy.WALK else strongest  # the ankles always act
+    out["steps_taken"] = int(steps[-1] - steps[0]) if len(steps) else 0
+    out["recovered"] = bool(not fell and log["steps_completed"][-1] >= steps_planned)
+    out["capture_point_margin_m"] = float(np.nanmin(margin)) if np.any(np.isfinite(margin)) else None
+    return out
+
+
+__all__ = ["COLUMN_DTYPES", "HASHED_FIELDS", "LOG_COLUMNS", "NO_STRATEGY", "EpisodeLogger", "LogRow"]

@@ -1,0 +1,66 @@
+"""What the plant measures of a sensed state: support polygons, the Fig. 1 region, ZMP and
+capture-point margins (``ZmpMeasurement``, the ``pushlab/<robot>/zmp`` message)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+from pushlab.config import GRAVITY, SAFE_MARGIN_M
+from pushlab.vocabulary import Region
+from pushlab.world.support import Sole, classify_region, signed_distance, support_polygon
+
+
+@dataclass
+class ZmpMeasurement:
+    zmp: list[float] | None
+    zmp_ref: list[float]
+    support_polygon: list[list[float]]  # soles in contact (unshrunk)
+    safe_polygon: list[list[float]]  # soles shrunk by SAFE_MARGIN_M
+    region: str  # Region
+    margin: float | None  # distance of the ZMP inside the soles' polygon (negative outside)
+    safe_margin: float | None  # distance inside the safe polygon
+    capture_point: list[float]
+    cp_margin: float | None  # distance of the capture point inside the soles' polygon (negative outside)
+    com: list[float]
+    contact: list[bool]
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def measure(
+    soles: Sequence[Sole],
+    zmp: tuple[float, float] | None,
+    zmp_ref: Sequence[float],
+    com: Sequence[float],
+    com_vel: Sequence[float],
+    contact: list[bool],
+    sole_half_length: float,
+    sole_half_width: float,
+) -> ZmpMeasurement:
+    """Support polygon, region and margins of the soles in contact, the measured ZMP and the COM
+    (position and velocity: the capture point of the linear inverted pendulum at the COM height)."""
+    poly = support_polygon(soles, sole_half_length, sole_half_width)
+    safe = support_polygon(soles, sole_half_length, sole_half_width, SAFE_MARGIN_M)
+    omega = math.sqrt(GRAVITY / max(float(com[2]), 1e-3))
+    has = zmp is not None and poly is not None
+    safe_margin = signed_distance(safe, zmp) if has else None
+    cp = (float(com[0] + com_vel[0] / omega), float(com[1] + com_vel[1] / omega))
+    return ZmpMeasurement(
+        zmp=None if zmp is None else list(zmp),
+        zmp_ref=list(zmp_ref),
+        support_polygon=[] if poly is None else [list(p) for p in poly],
+        safe_polygon=[] if safe is None else [list(p) for p in safe],
+        region=classify_region(zmp, soles, safe, safe_margin=safe_margin) if has else Region.OUTSIDE,
+        margin=signed_distance(poly, zmp) if has else None,
+        safe_margin=safe_margin,
+        capture_point=list(cp),
+        cp_margin=signed_distance(poly, cp) if poly is not None else None,
+        com=[float(c) for c in com],
+        contact=contact,
+    )
+
+
+__all__ = ["ZmpMeasurement", "measure"]
