@@ -1,7 +1,8 @@
 """Classifier benchmark: prints one JSON object (run: ``python -m tests.bench.bench_classifier``).
 
 - ``/v1/classify`` with one feature vector: req/s, p50, p99 at 1 and 10 keep-alive connections,
-  beside ``/v1/ping`` (same app, same body, parses it and does nothing);
+  beside ``/v1/ping`` (same body, parses it and does nothing): the benchmark's own route, added
+  to the production app, which then runs as ``pushlab serve classifier`` runs it (:func:`serve_with_baseline`);
 - one raw episode: HTTP p50 / p99 and the in-process split parse / features / predict;
 - a batch of 10k feature vectors: in-process predict and the HTTP round trip;
 - the Zenoh ``pushlab/classifier/gait`` round trip p50 / p99;
@@ -24,12 +25,46 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
+from fastapi import APIRouter, Request
+from fastapi.responses import Response
+
+from pushlab.classifier.responses import json_response
+from pushlab.transport import codec
 
 PY = sys.executable
 PUSHLAB = [PY, "-m", "pushlab.cli"]
+REPO = Path(__file__).resolve().parents[2]
+#: The server with the baseline route: this module run with ``serve``, configured by the environment.
+SERVE_WITH_BASELINE = [PY, "-m", "tests.bench.bench_classifier", "serve"]
+BASELINE = "/v1/ping"
 GEN_TRIALS = int(os.environ.get("BENCH_TRIALS", "10"))
 DURATION_S = float(os.environ.get("BENCH_SECONDS", "4.5"))  # per endpoint and connection count
 ROUNDS = 3
+
+
+def with_baseline(app):
+    """``app`` plus ``POST /v1/ping``: reads and parses the same body as classify, does nothing."""
+    router = APIRouter(tags=["benchmark"])
+
+    @router.post(BASELINE)
+    async def ping(request: Request) -> Response:
+        try:
+            codec.loads(await request.body())
+        except (ValueError, UnicodeDecodeError):
+            return json_response({"detail": "the body is not valid JSON"}, 422)
+        return json_response({"ok": True})
+
+    app.include_router(router)
+    return app
+
+
+def serve_with_baseline() -> None:
+    """The production app from the ``PUSHLAB_CLASSIFIER_*`` environment, with the baseline route."""
+    from pushlab.classifier.api import create_app, serve
+    from pushlab.classifier.settings import Settings
+
+    settings = Settings()
+    serve(settings, with_baseline(create_app(settings)))
 
 
 def _pct(ts: list[float]) -> dict:
@@ -80,14 +115,14 @@ def load(port: int, path: str, body: bytes, conns: int, seconds: float = DURATIO
 
 
 def paired_load(port: int, body: bytes, conns: int, rounds: int = ROUNDS) -> tuple[dict, dict]:
-    """Alternate short rounds of ``/v1/classify`` and ``/v1/ping`` (other load on the machine
+    """Alternate short rounds of ``/v1/classify`` and the baseline (other load on the machine
     then hits both alike); each endpoint's round with the median rate is reported."""
-    runs: dict[str, list[dict]] = {"/v1/classify": [], "/v1/ping": []}
+    runs: dict[str, list[dict]] = {"/v1/classify": [], BASELINE: []}
     for _ in range(rounds):
         for path in runs:
             runs[path].append(load(port, path, body, conns, DURATION_S / rounds))
     pick = lambda rs: sorted(rs, key=lambda r: r["req_per_s"])[len(rs) // 2]  # noqa: E731
-    return pick(runs["/v1/classify"]), pick(runs["/v1/ping"])
+    return pick(runs["/v1/classify"]), pick(runs[BASELINE])
 
 
 def one_shot(port: int, path: str, body: bytes, n: int) -> tuple[list[float], int, bytes]:
@@ -188,6 +223,22 @@ def _episode_split(models: Path, row: dict, n: int = 30) -> tuple[dict, bytes, o
             "predict_ms": ms(pred)}, raw, model
 
 
+def _batch(port: int, model, n: int = 10_000) -> dict:
+    """``n`` feature vectors: in-process predict and the HTTP round trip."""
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((n, len(model.features)))
+    ts = []
+    for _ in range(20):
+        t0 = time.perf_counter()
+        model.predict(X)
+        ts.append(time.perf_counter() - t0)
+    batch = json.dumps({"task": "gait", "features": X.tolist()}).encode()
+    blat, status, _ = one_shot(port, "/v1/classify", batch, 5)
+    assert status == 200
+    return {"predict_ms": round(float(np.median(ts)) * 1e3, 3),
+            "http_round_trip_ms": round(float(np.median(blat)) * 1e3, 1), "body_bytes": len(batch)}
+
+
 def main() -> dict:
     from pushlab.analysis.dataset.store import read_rows
 
@@ -208,11 +259,10 @@ def main() -> dict:
         row = read_rows(tmp / "g2")[0]
         split, raw_episode, model = _episode_split(models, row)
         port, zport = _free_port(), _free_port()
-        proc = subprocess.Popen(
-            PUSHLAB + ["serve", "classifier", "--port", str(port), "--models", str(models),
-                       "--listen", f"tcp/127.0.0.1:{zport}"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        )
+        env = os.environ | {"PUSHLAB_CLASSIFIER_PORT": str(port), "PUSHLAB_CLASSIFIER_MODELS": str(models),
+                            "PUSHLAB_CLASSIFIER_ZENOH_LISTEN": json.dumps([f"tcp/127.0.0.1:{zport}"])}
+        proc = subprocess.Popen(SERVE_WITH_BASELINE, cwd=REPO, env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
         try:
             _wait_ready(port, proc)
             vec = json.dumps({"task": "gait", "features": [[0.1] * len(model.features)]}).encode()
@@ -225,19 +275,7 @@ def main() -> dict:
             lat, status, _ = one_shot(port, "/v1/classify", raw_episode, 50)
             assert status == 200
             result["raw_episode"] = {**_pct(lat[5:]), "split_in_process": split}
-            rng = np.random.default_rng(0)
-            X = rng.standard_normal((10_000, len(model.features)))
-            ts = []
-            for _ in range(20):
-                t0 = time.perf_counter()
-                model.predict(X)
-                ts.append(time.perf_counter() - t0)
-            batch = json.dumps({"task": "gait", "features": X.tolist()}).encode()
-            blat, status, _ = one_shot(port, "/v1/classify", batch, 5)
-            assert status == 200
-            result["batch_10k"] = {"predict_ms": round(float(np.median(ts)) * 1e3, 3),
-                                   "http_round_trip_ms": round(float(np.median(blat)) * 1e3, 1),
-                                   "body_bytes": len(batch)}
+            result["batch_10k"] = _batch(port, model)
             result["zenoh_round_trip"] = _zenoh_rtt(zport, vec)
         finally:
             proc.terminate()
@@ -247,4 +285,7 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["serve"]:
+        serve_with_baseline()
+    else:
+        main()

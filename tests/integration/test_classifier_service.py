@@ -17,6 +17,7 @@ import pytest
 from pushlab.analysis.dataset.generate import generate
 from pushlab.analysis.dataset.schema import LABEL_COLUMNS, row_to_jsonable
 from pushlab.analysis.dataset.store import read_rows
+from pushlab.analysis.model_store import ModelStore
 from pushlab.classifier.client import ClassifierError, query
 from pushlab.transport.zenoh_config import free_port, loopback_endpoint
 
@@ -101,7 +102,9 @@ def _sensed_only(row: dict) -> dict:
 def test_before_any_model_the_service_is_not_ready(server):
     assert httpx.get(server.url + "/livez").status_code == 200
     assert httpx.get(server.url + "/readyz").status_code == 503
-    assert "/v1/classify" in httpx.get(server.url + "/openapi.json").json()["paths"]
+    paths = httpx.get(server.url + "/openapi.json").json()["paths"]
+    assert "/v1/classify" in paths and "/v1/ping" not in paths  # the benchmark's baseline is not served
+    assert httpx.post(server.url + "/v1/ping", json={"task": "gait"}).status_code == 404
     r = httpx.post(server.url + "/v1/classify", json={"task": "gait", "features": [[0.0]]})
     assert r.status_code == 503 and "no gait model" in r.json()["detail"]
 
@@ -224,3 +227,33 @@ def test_restart_serves_the_same_model(server, gait_ready):
     server.start()
     assert httpx.get(server.url + "/readyz").status_code == 200
     assert httpx.get(server.url + "/v1/models").json()["defaults"] == before
+
+
+def test_environment_configures_the_process_and_flags_win(data, tmp_path):
+    """``PUSHLAB_CLASSIFIER_*`` configure ``pushlab serve classifier``; a flag overrides its variable."""
+    import os
+
+    env_port, flag_port = free_port(), free_port()
+    env = os.environ | {"PUSHLAB_CLASSIFIER_PORT": str(env_port), "PUSHLAB_CLASSIFIER_MODELS": str(data / "models"),
+                        "PUSHLAB_CLASSIFIER_ZENOH": "false", "PUSHLAB_CLASSIFIER_MAX_BODY": "1000"}
+    proc = subprocess.Popen(PUSHLAB + ["serve", "classifier", "--port", str(flag_port)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        url = f"http://127.0.0.1:{flag_port}"
+        t_end = time.time() + 60
+        while time.time() < t_end:
+            assert proc.poll() is None, proc.stderr.read().decode()
+            try:
+                httpx.get(url + "/livez", timeout=1)
+                break
+            except httpx.HTTPError:
+                time.sleep(0.2)
+        with pytest.raises(httpx.HTTPError):
+            httpx.get(f"http://127.0.0.1:{env_port}/livez", timeout=1)
+        models = httpx.get(url + "/v1/models").json()["models"]
+        assert {m["id"] for m in models} == set(ModelStore(data / "models").ids())
+        r = httpx.post(url + "/v1/classify", content=b'{"task": "gait", "features": [[' + b"0.0, " * 300 + b"0.0]]}")
+        assert r.status_code == 413 and "1000 bytes" in r.json()["detail"]
+    finally:
+        proc.terminate()
+        proc.wait(10)

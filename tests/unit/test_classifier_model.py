@@ -1,4 +1,4 @@
-"""Cluster -> label mapping, nearest-centroid prediction, the model store and request errors."""
+"""Cluster -> label mapping, nearest-centroid prediction, the model store and classify errors."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from pushlab.analysis.mapping import confusion, hungarian_map
 from pushlab.analysis.model import Model
 from pushlab.analysis.model_store import ModelStore, latest_by_task
-from pushlab.classifier.classify import RequestError, classify
+from pushlab.classifier.classify import ClassifyError, classify
 from pushlab.classifier.registry import ModelRegistry
 
 
@@ -80,7 +80,7 @@ def test_store_roundtrip_without_pickle(tmp_path):
 
 def test_classify_request_errors(tmp_path):
     reg = ModelRegistry(ModelStore(tmp_path))
-    with pytest.raises(RequestError) as e:
+    with pytest.raises(ClassifyError) as e:
         classify({"task": "gait", "features": [[0, 0]]}, reg)
     assert e.value.status == 503
     ModelStore(tmp_path).save(make_model())
@@ -101,7 +101,7 @@ def test_classify_request_errors(tmp_path):
         ([1, 2], 422, "object"),
     ]
     for body, status, text in cases:
-        with pytest.raises(RequestError) as e:
+        with pytest.raises(ClassifyError) as e:
             classify(body, reg)
         assert e.value.status == status and text in e.value.detail, body
 

@@ -1,2 +1,3 @@
 """The classifier service: K-means models of gait, push level and ZMP region, served over REST
-(FastAPI) and a Zenoh queryable. Training and the model store live here too."""
+(FastAPI, ``api.py`` + ``routes/``) and Zenoh queryables (``zenoh_edge.py``). The models, their
+training and their store are domain code in ``pushlab.analysis``; this package is their process edge."""

@@ -1,7 +1,7 @@
 """One classify request, the same for REST and Zenoh: ``{"task", "model_id"?, "episodes"}`` or
 ``{"task", "model_id"?, "features"}`` -> ``{"predictions": [...]}``.
 
-Errors are :class:`RequestError` with the HTTP status the REST edge answers (422 bad input,
+Errors are :class:`ClassifyError` with the HTTP status the REST edge answers (422 bad input,
 404 unknown model, 503 no model yet); the Zenoh edge replies with the same status and reason.
 """
 
@@ -21,7 +21,9 @@ MAX_VECTORS = 100_000
 SMALL_BATCH = 8
 
 
-class RequestError(Exception):
+class ClassifyError(Exception):
+    """A classify request the service refuses, with the HTTP status it answers."""
+
     def __init__(self, status: int, detail: str):
         super().__init__(detail)
         self.status = status
@@ -30,17 +32,17 @@ class RequestError(Exception):
 
 def _model(registry: ModelRegistry, task: Any, model_id: Any):
     if not isinstance(task, str) or task not in F.TASKS:
-        raise RequestError(422, f"unknown task {task!r}; one of {list(F.TASKS)}")
+        raise ClassifyError(422, f"unknown task {task!r}; one of {list(F.TASKS)}")
     if model_id is not None and not isinstance(model_id, str):
-        raise RequestError(422, "'model_id' must be a string")
+        raise ClassifyError(422, "'model_id' must be a string")
     try:
         m = registry.get(task, model_id)
     except ModelNotFound:
-        raise RequestError(404, f"unknown model {model_id!r}") from None
+        raise ClassifyError(404, f"unknown model {model_id!r}") from None
     except NoModel:
-        raise RequestError(503, f"no {task} model is ready yet") from None
+        raise ClassifyError(503, f"no {task} model is ready yet") from None
     if m.task != task:
-        raise RequestError(422, f"model {m.id} is a {m.task} model, not {task}")
+        raise ClassifyError(422, f"model {m.id} is a {m.task} model, not {task}")
     return m
 
 
@@ -48,34 +50,34 @@ def feature_rows(task: str, body: dict) -> np.ndarray:
     """The request's feature matrix (from ``features`` or computed from ``episodes``)."""
     has_f, has_e = "features" in body, "episodes" in body
     if has_f == has_e:
-        raise RequestError(422, "give exactly one of 'features' or 'episodes'")
+        raise ClassifyError(422, "give exactly one of 'features' or 'episodes'")
     if has_f:
         v = body["features"]
         if not isinstance(v, list) or not v:
-            raise RequestError(422, "'features' must be a non-empty list of vectors")
+            raise ClassifyError(422, "'features' must be a non-empty list of vectors")
         if len(v) > MAX_VECTORS:
-            raise RequestError(422, f"at most {MAX_VECTORS} vectors per request")
+            raise ClassifyError(422, f"at most {MAX_VECTORS} vectors per request")
         if not all(isinstance(r, list) for r in v):
-            raise RequestError(422, "'features' must be a list of lists of numbers")
+            raise ClassifyError(422, "'features' must be a list of lists of numbers")
         n0 = len(v[0])
         if n0 == 0 or any(len(r) != n0 for r in v):
-            raise RequestError(422, "every feature vector must have the same, non-zero length")
+            raise ClassifyError(422, "every feature vector must have the same, non-zero length")
         try:
             X = np.asarray(v, dtype=float)
         except (TypeError, ValueError):
-            raise RequestError(422, "'features' must hold numbers only") from None
+            raise ClassifyError(422, "'features' must hold numbers only") from None
         if not np.isfinite(X).all():
-            raise RequestError(422, "'features' hold NaN or inf")
+            raise ClassifyError(422, "'features' hold NaN or inf")
         return X
     eps = body["episodes"]
     if not isinstance(eps, list) or not eps:
-        raise RequestError(422, "'episodes' must be a non-empty list of episode rows")
+        raise ClassifyError(422, "'episodes' must be a non-empty list of episode rows")
     out = []
     for i, row in enumerate(eps):
         try:
             out.append(F.episode_features(task, row))
         except F.EpisodeError as exc:
-            raise RequestError(422, f"episode {i}: {exc}") from None
+            raise ClassifyError(422, f"episode {i}: {exc}") from None
     return np.stack(out)
 
 
@@ -96,15 +98,16 @@ def _small_features(body: dict) -> list[list[float]] | None:
 
 
 def classify(body: Any, registry: ModelRegistry) -> dict[str, Any]:
+    """Predictions for one parsed request body; raises :class:`ClassifyError`."""
     if not isinstance(body, dict):
-        raise RequestError(422, "the body must be a JSON object")
+        raise ClassifyError(422, "the body must be a JSON object")
     model = _model(registry, body.get("task"), body.get("model_id"))
     small = _small_features(body)
     if small is not None:
         try:
             rows = model.predict_rows(small)
         except ValueError as exc:
-            raise RequestError(422, str(exc)) from None
+            raise ClassifyError(422, str(exc)) from None
         mid = model.id
         preds = [{"label": lab, "cluster": c, "distances": d, "margin": g, "model_id": mid} for lab, c, d, g in rows]
         return {"schema": SCHEMA, "task": model.task, "model_id": mid, "predictions": preds}
@@ -112,7 +115,7 @@ def classify(body: Any, registry: ModelRegistry) -> dict[str, Any]:
     try:
         p = model.predict(X)
     except ValueError as exc:
-        raise RequestError(422, str(exc)) from None
+        raise ClassifyError(422, str(exc)) from None
     labels, clusters = p["label"].tolist(), p["cluster"].tolist()
     dist, margin = p["distances"].tolist(), p["margin"].tolist()
     mid = model.id

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
+
+from pushlab.analysis.features import RANKINGS, TASKS
 
 
 def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAction) -> None:
@@ -27,21 +28,26 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
     e.set_defaults(func=_export)
 
     t = sub.add_parser("train", help="train and evaluate a K-means classifier")
-    t.add_argument("--task", choices=("gait", "push", "region"), required=True)
+    t.add_argument("--task", choices=TASKS, required=True)
     t.add_argument("--dataset", required=True)
     t.add_argument("--test-dataset", help="held-out dataset (other seeds); default: split by seed")
     t.add_argument("--models", default="models", help="model store folder")
-    t.add_argument("--ranking", choices=("anova", "mutual_info"), default="anova")
+    t.add_argument("--ranking", choices=RANKINGS, default=RANKINGS[0])
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--no-record", action="store_true", help="skip the Rerun figures")
     t.add_argument("--json", action="store_true")
     t.set_defaults(func=_train)
 
-    s = serve_sub.add_parser("classifier", help="the classifier service (FastAPI + Zenoh queryable)")
-    s.add_argument("--host", default="127.0.0.1")
-    s.add_argument("--port", type=int, default=8000)
-    s.add_argument("--models", default="models")
-    s.add_argument("--max-body", type=int, default=16 * 1024 * 1024, help="bytes (413 past it)")
+    s = serve_sub.add_parser(
+        "classifier", help="the classifier service (FastAPI + Zenoh queryable)",
+        description="Flags override the environment (PUSHLAB_CLASSIFIER_HOST, _PORT, _MODELS, _MAX_BODY, "
+        "_ZENOH, _ZENOH_MODE, _ZENOH_LISTEN, ...); see docs/classifier.md.",
+    )
+    # No argparse defaults: a flag left out falls back to the environment, then to Settings' default.
+    s.add_argument("--host", help="default 127.0.0.1")
+    s.add_argument("--port", type=int, help="default 8000")
+    s.add_argument("--models", help="model store folder (default: models)")
+    s.add_argument("--max-body", type=int, help="bytes (413 past it; default 16 MiB)")
     s.add_argument("--no-zenoh", action="store_true", help="REST only")
     from pushlab.transport.zenoh_config import add_zenoh_args
 
@@ -75,9 +81,10 @@ def _export(args) -> int:
 def _train(args) -> int:
     from pushlab.analysis.training import train
 
-    model, path = train(
-        args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed, not args.no_record
-    )
+    figures = None
+    if not args.no_record:
+        from pushlab.classifier.figures import record_figures as figures
+    model, path = train(args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed, figures)
     m = model.metrics
     if args.json:
         print(json.dumps({"id": model.id, "path": str(path), "features": model.features, "metrics": m}))
@@ -97,16 +104,8 @@ def _train(args) -> int:
 
 
 def _serve(args) -> int:
-    import uvicorn
+    from pushlab.classifier.api import serve
+    from pushlab.classifier.settings import Settings
 
-    from pushlab.classifier.api import Settings, create_app
-
-    conf = None
-    if not args.no_zenoh:
-        from pushlab.transport.zenoh_config import ZenohOptions, build_config
-
-        conf = build_config(ZenohOptions.from_args(args))
-    app = create_app(Settings(models=args.models, max_body=args.max_body, zenoh_conf=conf))
-    print(f"classifier on http://{args.host}:{args.port} (models: {args.models})", file=sys.stderr)
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning", access_log=False)
+    serve(Settings.from_args(args))
     return 0

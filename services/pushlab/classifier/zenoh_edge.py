@@ -7,7 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 from pushlab.analysis.features import TASKS
-from pushlab.classifier.classify import SCHEMA, RequestError, classify
+from pushlab.classifier.classify import SCHEMA, ClassifyError, classify
 from pushlab.classifier.registry import ModelRegistry
 from pushlab.transport import codec
 from pushlab.transport.keys import classifier_key
@@ -20,16 +20,16 @@ def _handler(task: str, registry: ModelRegistry, max_body: int):
         try:
             raw = query.payload.to_bytes() if query.payload is not None else b"{}"
             if len(raw) > max_body:
-                raise RequestError(413, f"request larger than {max_body} bytes")
+                raise ClassifyError(413, f"request larger than {max_body} bytes")
             try:
                 body = codec.loads(raw)
             except (ValueError, UnicodeDecodeError):
-                raise RequestError(422, "the payload is not valid JSON") from None
+                raise ClassifyError(422, "the payload is not valid JSON") from None
             if isinstance(body, dict) and body.setdefault("task", task) != task:
-                raise RequestError(422, f"task {body['task']!r} posted to the {task} queryable")
+                raise ClassifyError(422, f"task {body['task']!r} posted to the {task} queryable")
             out = codec.dumps(classify(body, registry))
             query.reply(query.key_expr, out, encoding=zenoh.Encoding.APPLICATION_JSON)
-        except RequestError as exc:
+        except ClassifyError as exc:
             query.reply_err(json.dumps({"schema": SCHEMA, "status": exc.status, "detail": exc.detail}))
         except Exception as exc:  # noqa: BLE001 - a query must always get an answer
             query.reply_err(json.dumps({"schema": SCHEMA, "status": 500, "detail": repr(exc)}))

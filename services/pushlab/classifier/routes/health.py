@@ -1,0 +1,22 @@
+"""Probes: ``/livez`` (the process answers) and ``/readyz`` (a model is loaded; 503 until then)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from fastapi.responses import Response
+
+from pushlab.classifier.deps import RegistryDep
+from pushlab.classifier.responses import json_response
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/livez")
+async def livez() -> dict:
+    return {"status": "ok"}
+
+
+@router.get("/readyz")
+async def readyz(registry: RegistryDep) -> Response:
+    ok = registry.ready
+    return json_response({"ready": ok, "models": registry.defaults()}, 200 if ok else 503)

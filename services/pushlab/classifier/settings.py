@@ -1,0 +1,79 @@
+"""The classifier service's one configuration: environment first, then the flags of
+``pushlab serve classifier`` on top (a flag given on the command line wins).
+
+Every field reads ``PUSHLAB_CLASSIFIER_<FIELD>`` (``PUSHLAB_CLASSIFIER_PORT=8001``,
+``PUSHLAB_CLASSIFIER_ZENOH=false``, lists as JSON: ``PUSHLAB_CLASSIFIER_ZENOH_LISTEN='["tcp/127.0.0.1:7461"]'``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from pydantic import field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from pushlab.classifier.limits import DEFAULT_MAX_BODY
+from pushlab.transport.zenoh_config import MODES, ZenohOptions
+
+ENV_PREFIX = "PUSHLAB_CLASSIFIER_"
+
+#: ``serve classifier`` flag destination -> Settings field; a flag left at None was not given.
+_FLAG_FIELDS: dict[str, str] = {
+    "host": "host",
+    "port": "port",
+    "models": "models",
+    "max_body": "max_body",
+    "mode": "zenoh_mode",
+    "listen": "zenoh_listen",
+    "connect": "zenoh_connect",
+    "config": "zenoh_config",
+}
+
+
+class Settings(BaseSettings):
+    """Where the service listens, which model store it serves, its body limit and its Zenoh edge."""
+
+    model_config = SettingsConfigDict(env_prefix=ENV_PREFIX, extra="ignore")
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+    models: Path = Path("models")  # the model store folder
+    max_body: int = DEFAULT_MAX_BODY  # bytes; larger requests get 413
+    zenoh: bool = True  # also serve ``pushlab/classifier/<task>`` queryables
+    zenoh_mode: str | None = None  # one of zenoh_config.MODES; None: zenoh's default (peer)
+    zenoh_listen: list[str] = []
+    zenoh_connect: list[str] = []
+    zenoh_config: str | None = None  # a zenoh JSON5 file (default: $ZENOH_CONFIG)
+    zenoh_multicast_scouting: bool = False
+
+    @field_validator("zenoh_mode")
+    @classmethod
+    def _known_mode(cls, mode: str | None) -> str | None:
+        if mode is not None and mode not in MODES:
+            raise ValueError(f"zenoh_mode {mode!r} is not one of {list(MODES)}")
+        return mode
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> Settings:
+        """The environment's settings with the flags that were given on top."""
+        given: dict[str, Any] = {}
+        for dest, name in _FLAG_FIELDS.items():
+            value = getattr(args, dest, None)
+            if value is not None:
+                given[name] = value
+        if getattr(args, "no_zenoh", False):
+            given["zenoh"] = False
+        if getattr(args, "multicast_scouting", False):
+            given["zenoh_multicast_scouting"] = True
+        return cls(**given)
+
+    def zenoh_options(self) -> ZenohOptions | None:
+        """The Zenoh session options, or None for REST only."""
+        if not self.zenoh:
+            return None
+        return ZenohOptions(
+            mode=self.zenoh_mode, listen=list(self.zenoh_listen), connect=list(self.zenoh_connect),
+            config=self.zenoh_config, multicast_scouting=self.zenoh_multicast_scouting,
+        )
