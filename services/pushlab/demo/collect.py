@@ -13,7 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from pushlab.episode.log import NO_STRATEGY
 from pushlab.transport.messages import DecodeError, decode_command, decode_state, loads
+from pushlab.vocabulary import Region, Support
 
 NAN2 = [math.nan, math.nan]
 
@@ -65,7 +67,7 @@ class EpisodeCollector:
         return sorted(set(self.states) & set(self.zmps))
 
     def log(self) -> dict[str, np.ndarray]:
-        """The ``EpisodeResult.log`` arrays the row needs."""
+        """The ``EpisodeLogger.log()`` arrays the row needs (as the in-process episode logs them)."""
         seqs = self.ticks()
         st = [self.states[k] for k in seqs]
         zm = [self.zmps[k] for k in seqs]
@@ -85,9 +87,9 @@ class EpisodeCollector:
             "capture_point": arr([z.get("capture_point") or NAN2 for z in zm]),
             "accel": arr([s.accel for s in st]),
             "gyro": arr([s.gyro for s in st]),
-            "region": np.asarray([str(z.get("region", "outside")) for z in zm]),
-            "strategy": np.asarray([c.strategy if c is not None else "none" for c in cmd]),
-            "support": np.asarray([c.support if c is not None else "double" for c in cmd]),
+            "region": np.asarray([str(z.get("region", Region.OUTSIDE)) for z in zm]),
+            "strategy": np.asarray([c.strategy if c is not None else NO_STRATEGY for c in cmd]),
+            "support": np.asarray([c.support if c is not None else Support.DOUBLE for c in cmd]),
         }
 
     def row(self, gait: str, speed: float) -> dict[str, Any]:

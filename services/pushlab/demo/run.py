@@ -14,9 +14,10 @@ from pushlab.demo import classifier as clf
 from pushlab.demo.collect import EpisodeCollector
 from pushlab.demo.scenario import ROBOT, STEPS, DemoEpisode, scenario
 from pushlab.demo.stack import DemoStack
+from pushlab.episode.log import NO_STRATEGY
 from pushlab.transport import keys
+from pushlab.vocabulary import RECOVERY_STRATEGIES, Clock
 
-RECOVERY = ("ankle", "hip", "step")
 START_TIMEOUT_S = 15.0
 
 
@@ -39,7 +40,9 @@ class DemoOptions:
 
 
 @dataclass
-class EpisodeResult:
+class DemoEpisodeResult:
+    """One demo episode as the table shows it: the sim's summary, what was done and what the classifier said."""
+
     name: str
     gait: str
     level: str
@@ -49,7 +52,7 @@ class EpisodeResult:
     summary: dict
     impulse_ns: float | None = None
     delta_v_mps: float | None = None
-    strategy: str = "none"
+    strategy: str = NO_STRATEGY
     recovered: bool | None = None
     region: str = "-"
     predicted: str | None = None
@@ -114,7 +117,7 @@ def play_episode(session, inbox, stack: DemoStack, ep: DemoEpisode,
             feed[kind](sample.payload)
 
 
-def _outcome(res: EpisodeResult, col: EpisodeCollector) -> dict:
+def _outcome(res: DemoEpisodeResult, col: EpisodeCollector) -> dict:
     """Fill impulse, dv, strategy, recovered and region from the summary and the per-tick log."""
     from pushlab.analysis.dataset.labels import region_label
 
@@ -129,37 +132,86 @@ def _outcome(res: EpisodeResult, col: EpisodeCollector) -> dict:
     if strategy is None:  # older cores: the strongest recovery strategy used after the push
         after = log["strategy"][log["t"] >= (t_push or 0.0)]
         used = Counter(str(x) for x in after)
-        strategy = next((r for r in reversed(RECOVERY) if used.get(r)), "none")
+        strategy = next((r for r in reversed(RECOVERY_STRATEGIES) if used.get(r)), NO_STRATEGY)
     res.strategy = str(strategy)
     res.recovered = bool(push["recovered"]) if "recovered" in push else not fell
     res.region = region_label(log["t"], log["region"], t_push, fell) if len(log["t"]) else "-"
     return log
 
 
-def run_demo(opts: DemoOptions, progress) -> dict[str, Any]:
+def _prepare_classifier(opts: DemoOptions, progress, notes: dict[str, str]) -> bool:
+    """Train a push model if needed and allowed; True when the classifier can answer."""
+    if not opts.classifier:
+        notes["classifier"] = "off (--no-classifier)"
+        return False
+    if opts.train and not clf.model_ids(opts.models):
+        progress(f"no push model in {opts.models}/: generating {opts.train_trials} episodes into "
+                 f"{opts.dataset}/ (cached) and training K-means")
+    outcome = clf.ensure_model(opts.models, opts.dataset, opts.train_trials, opts.workers) if opts.train else (
+        clf.Outcome(bool(clf.model_ids(opts.models)), f"no push model in {opts.models}/ (training off)"))
+    progress(f"classifier: {outcome.message}" if outcome.ok else f"classifier unavailable: {outcome.message}")
+    notes["classifier"] = outcome.message
+    return outcome.ok
+
+
+def _play_and_classify(session, inbox, pub, stack: DemoStack, ep: DemoEpisode, opts: DemoOptions,
+                       use_classifier: bool, progress) -> DemoEpisodeResult:
+    """One episode: played over Zenoh, its outcome filled in, and (optionally) the classifier's level."""
+    from pushlab.recorder.predictions import encode_prediction
+
+    col, summary, wall = play_episode(session, inbox, stack, ep, opts.episode_timeout_s)
+    res = DemoEpisodeResult(ep.name, ep.gait, ep.level, col.episode or "", len(col.ticks()), wall, summary)
+    _outcome(res, col)
+    if use_classifier:
+        pred, why = clf.ask(session, col.row(ep.gait, summary.get("speed_mps", 0.0)))
+        if pred is not None:
+            res.predicted = str(pred.get("label"))
+            pub.put(encode_prediction(ROBOT, res.episode, clf.TASK, res.predicted, pred.get("model_id"),
+                                      truth=ep.level, t=summary.get("sim_time_s")))
+        else:
+            res.prediction_note = why
+            progress(f"classifier did not answer for {ep.name}: {why}")
+    return res
+
+
+def _run_episodes(stack: DemoStack, episodes: list[DemoEpisode], opts: DemoOptions, use_classifier: bool,
+                  progress) -> list[DemoEpisodeResult]:
+    """Every episode of the scenario through the running stack, from a client session of its own."""
     import zenoh
 
-    from pushlab.recorder.predictions import encode_prediction, prediction_key
+    from pushlab.recorder.predictions import prediction_key
     from pushlab.sim.local import wait_for_tokens
     from pushlab.transport.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
     from pushlab.transport.zenoh_loop import Inbox
 
+    results: list[DemoEpisodeResult] = []
+    zopts = ZenohOptions(mode="peer", listen=[loopback_endpoint(free_port())], connect=[stack.endpoint])
+    with zenoh.open(build_config(zopts)) as session:
+        inbox = Inbox()
+        subs = [session.declare_subscriber(keys.robot_key(ROBOT, s), inbox.handler(s))
+                for s in (keys.STATE, keys.ZMP, keys.COMMAND, keys.EPISODE)]
+        pub = session.declare_publisher(prediction_key(ROBOT), encoding=zenoh.Encoding.APPLICATION_JSON)
+        wait_for_tokens(session, [keys.sim_live_key(ROBOT)], [keys.controller_live_selector()])
+        progress(f"services up; running {len(episodes)} episodes ({Clock.LOCKSTEP})")
+        for i, ep in enumerate(episodes, 1):
+            res = _play_and_classify(session, inbox, pub, stack, ep, opts, use_classifier, progress)
+            results.append(res)
+            progress(f"episode {i}/{len(episodes)} {ep.name}: {res.ticks} ticks in {res.wall_s:.1f} s, "
+                     f"strategy {res.strategy}, {'recovered' if res.recovered else 'fell'}"
+                     + (f", classifier says {res.predicted}" if res.predicted else ""))
+        for s in subs:
+            s.undeclare()
+        pub.undeclare()
+    return results
+
+
+def run_demo(opts: DemoOptions, progress) -> dict[str, Any]:
+    """The whole demo: model, processes, every episode, recordings; every process is stopped at the end."""
     t_start = time.monotonic()
     episodes = scenario(tuple(opts.levels), opts.steps, opts.crouch)
     notes: dict[str, str] = {}
-    use_classifier = opts.classifier
-    if use_classifier:
-        if opts.train and not clf.model_ids(opts.models):
-            progress(f"no push model in {opts.models}/: generating {opts.train_trials} episodes into "
-                     f"{opts.dataset}/ (cached) and training K-means")
-        outcome = clf.ensure_model(opts.models, opts.dataset, opts.train_trials, opts.workers) if opts.train else (
-            clf.Outcome(bool(clf.model_ids(opts.models)), f"no push model in {opts.models}/ (training off)"))
-        progress(f"classifier: {outcome.message}" if outcome.ok else f"classifier unavailable: {outcome.message}")
-        notes["classifier"] = outcome.message
-        use_classifier = outcome.ok
-    else:
-        notes["classifier"] = "off (--no-classifier)"
-    results: list[EpisodeResult] = []
+    use_classifier = _prepare_classifier(opts, progress, notes)
+    results: list[DemoEpisodeResult] = []
     stack = DemoStack(ROBOT, opts.logs, opts.out if opts.recorder else None,
                       opts.models if use_classifier else None, progress, opts.bodies_hz)
     codes: dict[str, int | None] = {}
@@ -167,34 +219,7 @@ def run_demo(opts: DemoOptions, progress) -> dict[str, Any]:
         stack.start()
         notes.update(stack.missing)
         use_classifier = use_classifier and stack.has("classifier")
-        zopts = ZenohOptions(mode="peer", listen=[loopback_endpoint(free_port())], connect=[stack.endpoint])
-        with zenoh.open(build_config(zopts)) as session:
-            inbox = Inbox()
-            subs = [session.declare_subscriber(keys.robot_key(ROBOT, s), inbox.handler(s))
-                    for s in (keys.STATE, keys.ZMP, keys.COMMAND, keys.EPISODE)]
-            pub = session.declare_publisher(prediction_key(ROBOT), encoding=zenoh.Encoding.APPLICATION_JSON)
-            wait_for_tokens(session, [keys.sim_live_key(ROBOT)], [keys.controller_live_selector()])
-            progress(f"services up; running {len(episodes)} episodes (lockstep)")
-            for i, ep in enumerate(episodes, 1):
-                col, summary, wall = play_episode(session, inbox, stack, ep, opts.episode_timeout_s)
-                res = EpisodeResult(ep.name, ep.gait, ep.level, col.episode or "", len(col.ticks()), wall, summary)
-                _outcome(res, col)
-                if use_classifier:
-                    pred, why = clf.ask(session, col.row(ep.gait, summary.get("speed_mps", 0.0)))
-                    if pred is not None:
-                        res.predicted = str(pred.get("label"))
-                        pub.put(encode_prediction(ROBOT, res.episode, clf.TASK, res.predicted, pred.get("model_id"),
-                                                  truth=ep.level, t=summary.get("sim_time_s")))
-                    else:
-                        res.prediction_note = why
-                        progress(f"classifier did not answer for {ep.name}: {why}")
-                results.append(res)
-                progress(f"episode {i}/{len(episodes)} {ep.name}: {res.ticks} ticks in {wall:.1f} s, "
-                         f"strategy {res.strategy}, {'recovered' if res.recovered else 'fell'}"
-                         + (f", classifier says {res.predicted}" if res.predicted else ""))
-            for s in subs:
-                s.undeclare()
-            pub.undeclare()
+        results = _run_episodes(stack, episodes, opts, use_classifier, progress)
         for name in stack.dead():
             if name in ("recorder", "classifier"):
                 notes[name] = f"exited during the run (log: {stack.services[name].log_path})"
@@ -207,7 +232,7 @@ def run_demo(opts: DemoOptions, progress) -> dict[str, Any]:
             "exit_codes": codes, "wall_s": round(time.monotonic() - t_start, 2)}
 
 
-def _recordings(out: Path, results: list[EpisodeResult]) -> list[str]:
+def _recordings(out: Path, results: list[DemoEpisodeResult]) -> list[str]:
     paths = []
     for r in results:
         found = sorted(out.glob(f"*-{r.episode}.rrd"))

@@ -25,7 +25,7 @@ import numpy as np
 
 from pushlab.config import GAIT_NAMES, GAITS
 from pushlab.robot import CLASSIFIED_JOINTS
-from pushlab.vocabulary import Region
+from pushlab.vocabulary import Region, Support
 
 TASKS: tuple[str, ...] = ("gait", "push", "region")
 #: The dataset column each task predicts.
@@ -87,46 +87,43 @@ class Episode:
     speed: float | None = None
 
 
-def parse_episode(row: Mapping[str, Any], need_command: bool = False) -> Episode:
-    """Validate a row's sensed arrays (present, equal lengths, finite) into an :class:`Episode`."""
-    if not isinstance(row, Mapping):
-        raise EpisodeError("an episode must be an object of per-tick arrays")
-    cols: dict[str, np.ndarray] = {}
-    n = None
-    for name in SENSED_FLOAT_COLUMNS:
-        v = row.get(name)
-        if v is None:
-            raise EpisodeError(f"missing per-tick array {name!r}")
-        try:
-            a = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
-            raise EpisodeError(f"{name!r} must be an array of numbers") from None
-        if a.ndim != 1:
-            raise EpisodeError(f"{name!r} must be a 1-D array")
-        if n is None:
-            n = len(a)
-            if n == 0:
-                raise EpisodeError("empty episode (no ticks)")
-            if n < MIN_TICKS:
-                raise EpisodeError(f"episode too short: {n} ticks < {MIN_TICKS}")
-        elif len(a) != n:
-            raise EpisodeError(f"{name!r} has {len(a)} ticks, 't' has {n}")
-        bad = ~np.isfinite(a)
-        if name in NAN_OK:
-            bad &= ~np.isnan(a)  # NaN (or null) means "no value" here; inf is still wrong
-        if bad.any():
-            raise EpisodeError(f"{name!r} holds NaN or inf at tick {int(np.argmax(bad))}")
-        cols[name] = a
-    if np.any(np.diff(cols["t"]) <= 0):
-        raise EpisodeError("'t' must increase strictly")
-    strs: dict[str, np.ndarray] = {}
-    for name in SENSED_STR_COLUMNS:
-        v = row.get(name)
-        if v is None:
-            raise EpisodeError(f"missing per-tick array {name!r}")
-        if not isinstance(v, Sequence | np.ndarray) or isinstance(v, str) or len(v) != n:
-            raise EpisodeError(f"{name!r} must be {n} strings")
-        strs[name] = np.asarray([str(s) for s in v], dtype=object)
+def _float_column(row: Mapping[str, Any], name: str, n: int | None) -> np.ndarray:
+    """One per-tick number array of a row, checked (1-D, ``n`` ticks once known, finite)."""
+    v = row.get(name)
+    if v is None:
+        raise EpisodeError(f"missing per-tick array {name!r}")
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise EpisodeError(f"{name!r} must be an array of numbers") from None
+    if a.ndim != 1:
+        raise EpisodeError(f"{name!r} must be a 1-D array")
+    if n is None:
+        if len(a) == 0:
+            raise EpisodeError("empty episode (no ticks)")
+        if len(a) < MIN_TICKS:
+            raise EpisodeError(f"episode too short: {len(a)} ticks < {MIN_TICKS}")
+    elif len(a) != n:
+        raise EpisodeError(f"{name!r} has {len(a)} ticks, 't' has {n}")
+    bad = ~np.isfinite(a)
+    if name in NAN_OK:
+        bad &= ~np.isnan(a)  # NaN (or null) means "no value" here; inf is still wrong
+    if bad.any():
+        raise EpisodeError(f"{name!r} holds NaN or inf at tick {int(np.argmax(bad))}")
+    return a
+
+
+def _str_column(row: Mapping[str, Any], name: str, n: int) -> np.ndarray:
+    v = row.get(name)
+    if v is None:
+        raise EpisodeError(f"missing per-tick array {name!r}")
+    if not isinstance(v, Sequence | np.ndarray) or isinstance(v, str) or len(v) != n:
+        raise EpisodeError(f"{name!r} must be {n} strings")
+    return np.asarray([str(s) for s in v], dtype=object)
+
+
+def _command(row: Mapping[str, Any], need_command: bool) -> tuple[str | None, float | None]:
+    """The commanded gait and speed (required, and checked, when ``need_command``)."""
     gait, speed = row.get("gait"), row.get("speed")
     if need_command:
         if gait not in GAITS:
@@ -137,6 +134,22 @@ def parse_episode(row: Mapping[str, Any], need_command: bool = False) -> Episode
             raise EpisodeError("'speed' (the commanded speed, m/s) must be a number") from None
         if not np.isfinite(speed):
             raise EpisodeError("'speed' must be finite")
+    return (gait if isinstance(gait, str) else None), (float(speed) if speed is not None else None)
+
+
+def parse_episode(row: Mapping[str, Any], need_command: bool = False) -> Episode:
+    """Validate a row's sensed arrays (present, equal lengths, finite) into an :class:`Episode`."""
+    if not isinstance(row, Mapping):
+        raise EpisodeError("an episode must be an object of per-tick arrays")
+    cols: dict[str, np.ndarray] = {}
+    n = None
+    for name in SENSED_FLOAT_COLUMNS:
+        cols[name] = _float_column(row, name, n)
+        n = len(cols[name])
+    if np.any(np.diff(cols["t"]) <= 0):
+        raise EpisodeError("'t' must increase strictly")
+    strs = {name: _str_column(row, name, n) for name in SENSED_STR_COLUMNS}
+    gait, speed = _command(row, need_command)
     stack = lambda names: np.stack([cols[c] for c in names], axis=1)  # noqa: E731
     return Episode(
         t=cols["t"],
@@ -145,8 +158,8 @@ def parse_episode(row: Mapping[str, Any], need_command: bool = False) -> Episode
         **{k: stack(v) for k, v in _VEC.items()},
         region=strs["region_ticks"],
         support=strs["support_ticks"],
-        gait=gait if isinstance(gait, str) else None,
-        speed=float(speed) if speed is not None else None,
+        gait=gait,
+        speed=speed,
     )
 
 
@@ -162,7 +175,7 @@ GAIT_FEATURES: tuple[str, ...] = (
 
 def walking_window(ep: Episode) -> slice:
     """First to last single-support tick (the whole episode if it never lifts a foot)."""
-    single = np.flatnonzero(ep.support != "double")
+    single = np.flatnonzero(ep.support != Support.DOUBLE)
     if len(single) < MIN_TICKS:
         return slice(0, len(ep.t))
     return slice(int(single[0]), int(single[-1]) + 1)

@@ -13,8 +13,11 @@ from importlib import resources
 import mujoco
 import numpy as np
 
+from pushlab.vocabulary import Support
+
 MODEL_FILE = "biped.xml"
-LEGS: tuple[str, str] = ("left", "right")
+#: The legs, left first: the order of every per-leg list (and the names of the single supports).
+LEGS: tuple[str, str] = (Support.LEFT.value, Support.RIGHT.value)
 LEG_JOINTS: tuple[str, ...] = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 JOINT_NAMES: tuple[str, ...] = tuple(f"{leg}_{j}" for leg in LEGS for j in LEG_JOINTS)
 NUM_JOINTS = len(JOINT_NAMES)
@@ -81,7 +84,7 @@ def geometry() -> Geometry:
     body = lambda n: m.body(n).id  # noqa: E731
     knee = m.body("left_shank").pos
     ankle = m.body("left_ankle_link").pos
-    sole = m.geom(SOLE_GEOMS["left"])
+    sole = m.geom(SOLE_GEOMS[LEGS[0]])
     trunk = body(ROOT_BODY)
     robot_mass = float(m.body_subtreemass[trunk])
     jids = [m.joint(n).id for n in JOINT_NAMES]

@@ -125,8 +125,8 @@ class World:
     def _contact_forces(self):
         """Per-leg normal force and the centre of pressure of all sole-floor contacts."""
         m, d = self.model, self.data
-        force = {"left": 0.0, "right": 0.0}
-        leg_moment = {"left": np.zeros(2), "right": np.zeros(2)}
+        force = {leg: 0.0 for leg in robot.LEGS}
+        leg_moment = {leg: np.zeros(2) for leg in robot.LEGS}
         for i in range(d.ncon):
             c = d.contact[i]
             g1, g2 = c.geom1, c.geom2
@@ -144,8 +144,9 @@ class World:
                 continue
             force[leg] += fn
             leg_moment[leg] += fn * c.pos[:2]
-        total = force["left"] + force["right"]
-        zmp = (leg_moment["left"] + leg_moment["right"]) / total if total > 1e-6 else None
+        left, right = robot.LEGS
+        total = force[left] + force[right]
+        zmp = (leg_moment[left] + leg_moment[right]) / total if total > 1e-6 else None
         cop = {leg: leg_moment[leg] / force[leg] if force[leg] > 1e-6 else None for leg in force}
         return force, zmp, cop
 
@@ -172,7 +173,7 @@ class World:
             gyro=d.sensordata[self.gyro_adr : self.gyro_adr + 3].tolist(),
             com=d.subtree_com[self.trunk].tolist(),
             com_vel=d.subtree_linvel[self.trunk].tolist(),
-            foot_force=[force["left"], force["right"]],
+            foot_force=[force[leg] for leg in robot.LEGS],
             foot_pos=feet_pos,
             foot_yaw=feet_yaw,
             zmp=None if zmp is None else zmp.tolist(),

@@ -11,8 +11,12 @@ from pushlab.analysis.dataset.conditions import Trial
 from pushlab.analysis.dataset.labels import region_label
 from pushlab.analysis.dataset.schema import config_json, tick_columns_from_log
 from pushlab.config import GAITS, PUSH_LEVELS
+from pushlab.episode.config import EpisodeConfig
+from pushlab.vocabulary import RECOVERY_STRATEGIES, StrategySet
+from pushlab.world.pushes import PushSpec
 
-RECOVERY_STRATEGIES: tuple[str, ...] = ("ankle", "hip", "step")
+#: The push_level, region and strategy of a row without a push (the strategy also when walking alone met it).
+NO_LABEL: str = StrategySet.NONE.value
 
 
 def push_time(trial: Trial) -> float:
@@ -23,25 +27,19 @@ def push_time(trial: Trial) -> float:
     return round(SETTLE_S + FIRST_SHIFT_S + (trial.push_step + trial.phase) * period, 4)
 
 
-def episode_config(trial: Trial):
-    from pushlab.episode.runner import EpisodeConfig, PushSpec
-
-    pushes = []
-    if trial.kind == "push":
-        pushes = [_push_spec(PushSpec, trial)]
+def episode_config(trial: Trial) -> EpisodeConfig:
+    """The in-process episode of a trial (a push trial: one ball push of its level)."""
+    pushes = [_push_spec(trial)] if trial.kind == "push" else []
     return EpisodeConfig(
         gait=trial.gait, steps=trial.steps, speed=trial.speed, seed=trial.seed, pushes=pushes
     )
 
 
-def _push_spec(PushSpec, trial: Trial):
+def _push_spec(trial: Trial) -> PushSpec:
+    """The ball push of a trial: its speed ``jitter`` of the way through the level's range."""
     lvl = PUSH_LEVELS[trial.push_level]
     ball_speed = lvl.speed_min + trial.jitter * (lvl.speed_max - lvl.speed_min)
-    kw: dict[str, Any] = {"level": trial.push_level, "time_s": push_time(trial), "angle_deg": trial.direction}
-    fields = getattr(PushSpec, "__dataclass_fields__", {})
-    if "speed_mps" in fields:
-        kw["speed_mps"] = round(ball_speed, 4)
-    return PushSpec(**kw)
+    return PushSpec(trial.push_level, push_time(trial), trial.direction, speed_mps=round(ball_speed, 4))
 
 
 def run_trial(trial: Trial) -> dict[str, Any]:
@@ -67,13 +65,13 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         steps=trial.steps,
         control_hz=int(cfg.control_hz),
         config=config_json(cfg.to_dict()),
-        push_level=trial.push_level or "none",
-        region=region_label(log["t"], row["region_ticks"], t_push, fallen) if trial.kind == "push" else "none",
+        push_level=trial.push_level or NO_LABEL,
+        region=region_label(log["t"], row["region_ticks"], t_push, fallen) if trial.kind == "push" else NO_LABEL,
         impulse=_num(p.get("impulse_ns", p.get("impulse"))),
         push_time=_num(t_push),
         phase=trial.phase,
         direction=trial.direction,
-        strategy=_dominant(strategies) if trial.kind == "push" else "none",
+        strategy=_dominant(strategies) if trial.kind == "push" else NO_LABEL,
         recovered=(not fallen) if trial.kind == "push" else None,
         fallen=fallen,
         n_ticks=int(len(row["t"])),
@@ -82,11 +80,11 @@ def run_trial(trial: Trial) -> dict[str, Any]:
 
 
 def _dominant(c: Counter) -> str:
-    """The strongest recovery strategy used (step > hip > ankle), or ``none``."""
+    """The strongest recovery strategy used (step > hip > ankle), or ``NO_LABEL``."""
     for s in reversed(RECOVERY_STRATEGIES):
         if c.get(s):
             return s
-    return "none"
+    return NO_LABEL
 
 
 def _num(x) -> float | None:

@@ -17,7 +17,7 @@ import numpy as np
 from pushlab.analysis.features import REGION_WINDOW_S
 from pushlab.vocabulary import Region
 
-OUTSIDE = "outside"
+OUTSIDE = Region.OUTSIDE
 
 
 def region_label(t: np.ndarray, region: Sequence[str], t_push: float | None, fell: bool = False) -> str:
