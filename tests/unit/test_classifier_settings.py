@@ -80,3 +80,13 @@ def test_bad_values_are_refused(monkeypatch):
         Settings()
     with pytest.raises(SystemExit):
         from_flags("--port", "eighty")
+
+
+def test_the_help_states_the_settings_defaults(capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["serve", "classifier", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    d = Settings()
+    for shown in (f"--host HOST default {d.host}", f"--port PORT default {d.port}", f"(default: {d.models})",
+                  f"default {d.max_body // 2**20} MiB"):
+        assert shown in text, shown

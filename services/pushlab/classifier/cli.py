@@ -44,6 +44,8 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
         "_ZENOH, _ZENOH_MODE, _ZENOH_LISTEN, ...); see docs/classifier.md.",
     )
     # No argparse defaults: a flag left out falls back to the environment, then to Settings' default.
+    # The help repeats those defaults (importing pydantic-settings here would slow every pushlab
+    # command); tests/unit/test_classifier_settings.py keeps the two in step.
     s.add_argument("--host", help="default 127.0.0.1")
     s.add_argument("--port", type=int, help="default 8000")
     s.add_argument("--models", help="model store folder (default: models)")
