@@ -105,7 +105,7 @@ def _walk(args: argparse.Namespace) -> int:
 
         policy = None
         if args.strategy_from_classifier:
-            from pushlab.classifier.policy import push_level_policy
+            from pushlab.analysis.level_policy import push_level_policy
 
             try:
                 policy = push_level_policy(args.strategy_from_classifier)
@@ -165,7 +165,7 @@ COMPARE_TIMES_S = (2.0, 2.2, 2.4, 2.6, 2.8)  # five phases of a step of the defa
 
 def compare_strategy_choice(models: str, gait: str = DEFAULT_GAIT, steps: int = 12) -> dict:
     """Recovered pushes (each level at five phases, from behind) with each strategy choice."""
-    from pushlab.classifier.policy import push_level_policy
+    from pushlab.analysis.level_policy import push_level_policy
     from pushlab.episode.runner import Episode
 
     policy = push_level_policy(models)

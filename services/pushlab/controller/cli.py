@@ -33,7 +33,7 @@ def _serve(args: argparse.Namespace) -> int:
     robots = None if args.all or not args.robot else [keys.check_robot_id(r) for r in args.robot]
     factory = FACTORIES[args.core]
     if args.strategy_from_classifier:  # the CLI composes services: the classifier's model, in this core
-        from pushlab.classifier.policy import push_level_policy
+        from pushlab.analysis.level_policy import push_level_policy
         from pushlab.episode.runner import EpisodeConfig, make_controller
 
         policy = push_level_policy(args.strategy_from_classifier)

@@ -68,7 +68,7 @@ class WalkingOptions:
 
     strategies: StrategySet = StrategySet.ANKLE_HIP_STEP
     #: when set, the predicted push level picks the strategy instead of the analytic bounds
-    #: (``pushlab.classifier.policy.push_level_policy`` wraps a trained model)
+    #: (``pushlab.analysis.level_policy.push_level_policy`` wraps a trained model)
     push_level_policy: LevelPolicy | None = None
     gains: StabilizerGains = field(default_factory=StabilizerGains)
 
