@@ -16,7 +16,7 @@ import urllib.request
 from pushlab.transport import keys
 from pushlab.transport.zenoh_config import ZenohOptions, add_zenoh_args, build_config
 
-ROLES = (keys.ROLE_SIM, keys.ROLE_CONTROLLER, keys.ROLE_ROUTER, "recorder")
+ROLES = (keys.ROLE_SIM, keys.ROLE_CONTROLLER, keys.ROLE_ROUTER, keys.ROLE_RECORDER)
 
 
 def live_selector(role: str, robot: str | None = None) -> str:

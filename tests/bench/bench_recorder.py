@@ -128,10 +128,11 @@ def over_zenoh(tmp: Path) -> dict:
 
 
 def core_alone(tmp: Path) -> dict:
-    from pushlab.episode.runner import EpisodeConfig, PushSpec
+    from pushlab.episode.config import EpisodeConfig
     from pushlab.recorder.core import RecorderCore
     from pushlab.recorder.model import shipped
     from pushlab.recorder.replay import episode_events
+    from pushlab.world.pushes import PushSpec
 
     cfg = EpisodeConfig(gait="normal", steps=STEPS, pushes=[PushSpec("low", 2.5)])
     events = list(episode_events(cfg))
@@ -157,13 +158,14 @@ def paced(tmp: Path, rates: tuple[int, ...] = (1000, 2000, 4000, 8000), tick_cc:
 
     from pushlab.config import CONTROL_HZ
     from pushlab.demo.stack import wait_ready
-    from pushlab.episode.runner import EpisodeConfig, PushSpec
+    from pushlab.episode.config import EpisodeConfig
     from pushlab.recorder import layout as L
     from pushlab.recorder.readback import entity_rows
     from pushlab.recorder.replay import episode_events
     from pushlab.sim.local import Service
     from pushlab.transport import keys
     from pushlab.transport.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
+    from pushlab.world.pushes import PushSpec
 
     tmp.mkdir(parents=True, exist_ok=True)
     cfg = EpisodeConfig(gait="normal", steps=STEPS, pushes=[PushSpec("low", 2.5)])

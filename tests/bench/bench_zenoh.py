@@ -172,7 +172,7 @@ def lockstep(cfg) -> dict:
 def main() -> None:
     from pushlab.episode.runner import EpisodeConfig, make_controller
     from pushlab.sim.local import Service
-    from pushlab.transport import messages
+    from pushlab.transport import codec, messages
     from pushlab.transport.zenoh_config import free_port, loopback_endpoint
     from pushlab.world.pushes import PushSpec
 
@@ -198,7 +198,7 @@ def main() -> None:
     raw = {k: round((raw_a[k] + raw_b[k]) / 2, 1) for k in ("p50_us", "p99_us")}
     raw.update(runs=[raw_a, raw_b], ping_bytes=state_bytes, reply_bytes=cmd_bytes)
     out = {
-        "bench": "zenoh", "machine": _machine(), "json_codec": "orjson" if messages._orjson else "stdlib",
+        "bench": "zenoh", "machine": _machine(), "json_codec": "orjson" if codec._orjson else "stdlib",
         "raw_pingpong": raw,
         "control_round_trip_echo_core": echo,
         "control_round_trip": ctl,

@@ -79,7 +79,7 @@ def test_lockstep_pushed_episode_matches_in_process_and_streams_are_documented(s
         if k != "wall_time_s":
             assert summary[k] == v, k
     assert set(summary) >= WALK_FIELDS
-    assert summary["schema"] == "pushlab.episode.runner/1" and summary["robot"] == R
+    assert summary["schema"] == "pushlab.episode/1" and summary["robot"] == R
     assert summary["clock"] == "lockstep" and summary["deadline_misses"] == 0
     assert summary["end_reason"] == "done" and summary["handovers"] == 0
     assert summary["pushes"] and summary["pushes"][0]["level"] == "medium"
@@ -229,3 +229,31 @@ def test_walk_via_zenoh_cli_gives_the_in_process_episode():
     ref = walk_in_process("--steps", "2", "--seed", "3", "--push", "low@0.8")
     assert via["trajectory_sha256"] == ref["trajectory_sha256"]
     assert via["clock"] == "lockstep" and via["end_reason"] in ("done", "fell") and "schema" not in via
+
+
+def test_exact_impulse_pushes_are_accepted_and_delivered(stack):
+    """An exact impulse is a push over Zenoh as in-process: in a start request and in control/push."""
+    _, session, col = stack
+    exact = {"level": "impulse", "impulse_ns": 12.5, "time_s": 2.4, "angle_deg": 90}
+    ep = start(session, R, {"gait": "normal", "steps": 8, "seed": 2, "pushes": [exact]})
+    summary = episode_of(col, R, ep)
+    [push] = of_episode(col, "push", ep)
+    assert push["mode"] == "impulse" and push["level"] == "impulse" and push["angle_deg"] == 90.0
+    assert push["impulse_ns"] == pytest.approx(12.5, rel=0.05)
+    assert summary["pushes"][0]["mode"] == "impulse"
+
+    ep = start(session, R, {"gait": "normal", "steps": 20, "clock": "realtime"})
+    col.wait_for(lambda m: m.key.endswith("/state") and m.obj.get("episode") == ep and m.obj["seq"] >= 20, 30)
+    [(ok, body)] = query(session, f"pushlab/{R}/control/push", json.dumps({"impulse_ns": 4.0, "angle_deg": 180}))
+    assert ok and body["push"]["level"] == "impulse" and body["push"]["impulse_ns"] == 4.0, body
+    m = col.wait_for(lambda m: m.key == f"pushlab/{R}/push" and m.obj.get("episode") == ep, 20, "impulse push")
+    assert m.obj["mode"] == "impulse" and m.obj["angle_deg"] == 180.0
+    for bad, words in (({"impulse_ns": 900}, ["impulse_ns", "500"]), ({"impulse_ns": 3, "speed_mps": 2},
+                       ["speed_mps"]), ({"impulse_ns": "3"}, ["impulse_ns"])):
+        [(ok, body)] = query(session, f"pushlab/{R}/control/push", json.dumps(bad))
+        assert not ok and all(w in body["error"] for w in words), body
+    [(ok, _)] = query(session, f"pushlab/{R}/control/stop", b"")
+    assert ok
+    [(ok, body)] = query(session, f"pushlab/{R}/control/start",
+                         json.dumps({"gait": "normal", "pushes": [{**exact, "impulse_ns": -1}]}))
+    assert not ok and "pushes.0" in body["error"] and "impulse_ns" in body["error"], body

@@ -8,7 +8,9 @@ import pytest
 
 from pushlab.robot import NUM_JOINTS
 from pushlab.state import JointCommand, RobotState
+from pushlab.transport import codec as json_codec
 from pushlab.transport import messages as m
+from pushlab.transport import requests as rq
 
 
 def _state(rng, seq=7) -> RobotState:
@@ -31,10 +33,10 @@ def _command(rng, seq=7) -> JointCommand:
 def codec(request, monkeypatch):
     """Every test with the standard-library codec and, where it is installed, with orjson."""
     if request.param == "orjson":
-        monkeypatch.setattr(m, "_orjson", pytest.importorskip("orjson"))
-        monkeypatch.setattr(m, "_ORJSON_OPTS", m._orjson.OPT_SERIALIZE_NUMPY)
+        monkeypatch.setattr(json_codec, "_orjson", pytest.importorskip("orjson"))
+        monkeypatch.setattr(json_codec, "_ORJSON_OPTS", json_codec._orjson.OPT_SERIALIZE_NUMPY)
     else:
-        monkeypatch.setattr(m, "_orjson", None)
+        monkeypatch.setattr(json_codec, "_orjson", None)
     return request.param
 
 
@@ -162,9 +164,9 @@ def test_drop_counter():
 
 
 def test_start_request_defaults_and_episode_dict():
-    r = m.parse_request("start", b'{"gait": "crouch2"}')
+    r = rq.parse_request("start", b'{"gait": "crouch2"}')
     assert r.clock == "lockstep" and r.steps == 10 and r.pushes == []
-    r = m.parse_request(
+    r = rq.parse_request(
         "start",
         json.dumps({"gait": "normal", "steps": 4, "speed": 0.3, "seed": 3, "clock": "realtime",
                     "pushes": [{"level": "medium", "time_s": 1.2, "angle_deg": 10}]}),
@@ -182,10 +184,17 @@ def test_start_request_defaults_and_episode_dict():
         ("start", b"[]", ["JSON object"]),
         ("start", b"{}", ["gait", "Field required"]),
         ("start", b'{"gait": "moonwalk"}', ["gait", "normal"]),
-        ("start", b'{"gait": "normal", "steps": -1}', ["steps", "greater than or equal to 0"]),
+        ("start", b'{"gait": "normal", "steps": -1}', ["steps", "[0, 1000]"]),
+        ("start", b'{"gait": "normal", "steps": true}', ["steps", "integer"]),
+        ("start", b'{"gait": "normal", "steps": "4"}', ["steps", "integer"]),
+        ("start", b'{"gait": "normal", "speed": 1.0}', ["speed", "0.6"]),
         ("start", b'{"gait": "normal", "clock": "fast"}', ["clock"]),
         ("start", b'{"gait": "normal", "control_hz": 300}', ["control_hz", "divide"]),
-        ("start", b'{"gait": "normal", "pushes": [{"level": "huge", "time_s": 1}]}', ["pushes.0.level"]),
+        ("start", b'{"gait": "normal", "pushes": [{"level": "huge", "time_s": 1}]}', ["pushes.0", "push level"]),
+        ("start", b'{"gait": "normal", "pushes": [{"impulse_ns": 900, "time_s": 1}]}', ["pushes.0", "impulse_ns"]),
+        ("start", b'{"gait": "normal", "pushes": [{"impulse_ns": "12", "time_s": 1}]}', ["pushes.0.impulse_ns"]),
+        ("push", b'{"impulse_ns": 12.5, "speed_mps": 2.0}', ["impulse", "speed_mps"]),
+        ("push", b'{"level": "low", "angle_deg": 720}', ["angle_deg"]),
         ("start", b'{"gait": "normal", "pushes": [{"level": "low"}]}', ["pushes.0.time_s"]),
         ("start", b'{"gait": "normal", "bogus": 1}', ["bogus", "Extra inputs"]),
         ("push", b'{"angle_deg": 3}', ["level"]),
@@ -194,20 +203,99 @@ def test_start_request_defaults_and_episode_dict():
     ],
 )
 def test_bad_requests_get_precise_reasons(verb, payload, words):
-    with pytest.raises(m.RequestError) as exc:
-        m.parse_request(verb, payload)
+    with pytest.raises(rq.RequestError) as exc:
+        rq.parse_request(verb, payload)
     for w in words:
         assert w in str(exc.value)
 
 
 def test_empty_payload_is_an_empty_request():
-    assert m.parse_request("stop", None) == m.EmptyRequest()
-    assert m.parse_request("reset", b"  ") == m.EmptyRequest()
-    assert m.parse_request("push", b'{"level": "high"}').time_s is None
+    assert rq.parse_request("stop", None) == rq.EmptyRequest()
+    assert rq.parse_request("reset", b"  ") == rq.EmptyRequest()
+    assert rq.parse_request("push", b'{"level": "high"}').time_s is None
 
 
 def test_replies():
-    ok = json.loads(m.reply("start", "r1", episode="e1"))
+    ok = json.loads(rq.reply("start", "r1", episode="e1"))
     assert ok == {"schema": "pushlab.reply/1", "robot": "r1", "verb": "start", "ok": True, "episode": "e1"}
-    err = json.loads(m.error_body("start", "r1", "steps: bad"))
+    err = json.loads(rq.error_body("start", "r1", "steps: bad"))
     assert err["ok"] is False and err["error"] == "steps: bad"
+
+
+def test_exact_impulse_pushes_are_accepted_as_in_process():
+    from pushlab.episode.config import EpisodeConfig
+    from pushlab.world.pushes import PushSpec
+
+    exact = {"level": "impulse", "impulse_ns": 12.5, "time_s": 2.4, "angle_deg": 90}
+    r = rq.parse_request("start", json.dumps({"gait": "normal", "pushes": [exact, {"impulse_ns": 3.0, "time_s": 1}]}))
+    cfg = r.episode_config()
+    assert cfg.pushes == [PushSpec("impulse", 2.4, 90.0, None, 12.5), PushSpec("impulse", 1.0, 0.0, None, 3.0)]
+    assert EpisodeConfig.from_dict(r.episode_dict()) == cfg  # what the sim starts and the controller rebuilds
+    p = rq.parse_request("push", b'{"impulse_ns": 12.5, "angle_deg": 90}')
+    assert p.spec(1.5) == PushSpec("impulse", 1.5, 90.0, None, 12.5)
+    assert rq.parse_request("push", json.dumps(exact)).spec(2.4) == PushSpec("impulse", 2.4, 90.0, None, 12.5)
+
+
+def test_request_rules_are_the_domain_validators():
+    """A request refused over Zenoh is refused in-process with the same reason, and vice versa."""
+    from pushlab.episode.config import EpisodeConfig
+    from pushlab.world.pushes import PushSpec
+
+    for bad in ({"speed": 0.7}, {"strategies": "hip"}, {"control_hz": 300}, {"gait": "moonwalk"}):
+        with pytest.raises(ValueError) as local:
+            EpisodeConfig(**{"gait": "normal", **bad})
+        with pytest.raises(rq.RequestError) as remote:
+            rq.parse_request("start", json.dumps({"gait": "normal", **bad}))
+        assert str(local.value) in str(remote.value)
+    with pytest.raises(ValueError) as local:
+        PushSpec("impulse", 1.0, impulse_ns=600.0).validate()
+    with pytest.raises(rq.RequestError) as remote:
+        rq.parse_request("push", b'{"impulse_ns": 600}')
+    assert str(local.value) in str(remote.value)
+    assert rq.parse_request("start", b'{"gait": "normal", "speed": 0.0}').speed == 0.0
+
+
+def test_every_stream_decodes_into_its_type():
+    from pushlab.episode.config import EpisodeConfig
+    from pushlab.recorder.replay import episode_events
+    from pushlab.transport import keys
+
+    cfg = EpisodeConfig(steps=1, pushes=[{"level": "impulse", "impulse_ns": 5.0, "time_s": 0.3}])
+    seen = {}
+    for key, payload in episode_events(cfg, robot="r1", episode="e1"):
+        stream = key.rsplit("/", 1)[1]
+        msg = m.decode_stream(stream, payload)
+        assert isinstance(msg, m.STREAMS[stream]) and msg.robot == "r1"
+        seen.setdefault(stream, msg)
+    assert set(seen) == {keys.JOINTS, keys.ZMP, keys.BODIES, keys.PUSH, keys.STRATEGY, keys.EPISODE}
+    assert seen["push"].mode == "impulse" and seen["push"].impulse_ns == pytest.approx(5.0)
+    assert seen["episode"].episode_id == "e1" and seen["episode"].pushes[0].level == "impulse"
+    assert isinstance(seen["bodies"].bodies["trunk"], m.BodyPose)
+
+
+@pytest.mark.parametrize(
+    "stream, field, value",
+    [("joints", "q", [0.0] * 11), ("joints", "seq", True), ("zmp", "region", "nowhere"), ("zmp", "margin", "1"),
+     ("strategy", "strategy", "fly"), ("push", "impulse_ns", None), ("status", "segment", -1),
+     ("status", "degraded", 0), ("prediction", "t", "soon"), ("bodies", "bodies", {"trunk": {"pos": [0, 0]}})],
+)
+def test_streams_refuse_bad_fields(stream, field, value):
+    base = {
+        "joints": {"episode": "e", "seq": 1, "t": 0.0, "names": ["j"] * 12, "q": [0.0] * 12, "qd": [0.0] * 12,
+                   "q_des": None},
+        "zmp": {"episode": "e", "seq": 1, "t": 0.0, "zmp": None, "zmp_ref": [0, 0], "support_polygon": [],
+                "safe_polygon": [], "region": "outside", "margin": None, "safe_margin": None,
+                "capture_point": [0, 0], "cp_margin": None, "com": [0, 0, 1], "contact": [False, False]},
+        "strategy": {"episode": "e", "seq": 1, "t": 0.0, "strategy": "hip", "previous": None},
+        "push": {"episode": "e", "seq": 1, "level": "low", "time_s": 1.0, "angle_deg": 0.0, "mode": "ball",
+                 "ball_speed_mps": 2.0, "impulse_ns": 3.0, "impulse_vec": [3, 0, 0], "delta_v_mps": 0.1,
+                 "com_vel_before": [0, 0, 0], "com_vel_after": [0.1, 0, 0]},
+        "status": {"role": "sim", "state": "running"},
+        "prediction": {"episode": "e", "task": "push", "label": "low"},
+        "bodies": {"episode": "e", "seq": 1, "t": 0.0, "bodies": {}},
+    }[stream]
+    good = m.encode(stream, base, "r")
+    assert isinstance(m.decode_stream(stream, good), m.STREAMS[stream])
+    with pytest.raises(m.DecodeError) as exc:
+        m.decode_stream(stream, m.encode(stream, {**base, field: value}, "r"))
+    assert exc.value.reason == "bad_field" and field in str(exc.value)

@@ -4,7 +4,7 @@ from dataclasses import dataclass, field
 
 import pytest
 
-from pushlab.sim.run import HOLD_RAMP_S, Run
+from pushlab.sim.run import HOLD_RAMP_S, EpisodeRun
 from pushlab.state import JointCommand, RobotState
 
 STAND = [0.0, 0.0, -0.3, 0.6, -0.3, 0.0] * 2
@@ -32,8 +32,8 @@ def _cmd(steps=0, q=0.5) -> JointCommand:
                         tau_ff=[1.0] * 12, steps_completed=steps)
 
 
-def _run() -> Run:
-    return Run("r1", {"gait": "normal", "steps": 6, "pushes": []}, "lockstep", FakePlant())
+def _run() -> EpisodeRun:
+    return EpisodeRun("r1", {"gait": "normal", "steps": 6, "pushes": []}, "lockstep", FakePlant())
 
 
 def test_deadline_misses_hold_the_last_command():

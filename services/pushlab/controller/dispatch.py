@@ -18,6 +18,7 @@ from typing import Any
 from pushlab.controller.frames import is_zero, shift_state, unshift_command
 from pushlab.transport import keys
 from pushlab.transport.messages import DecodeError, DropCounter, decode_state, encode_command
+from pushlab.vocabulary import Strategy
 
 log = logging.getLogger("pushlab.controller")
 
@@ -28,7 +29,8 @@ Factory = Callable[[dict], Any]
 
 def default_factory(config: dict) -> Any:
     """``pushlab.episode.runner.make_controller(EpisodeConfig.from_dict(config))``."""
-    from pushlab.episode.runner import EpisodeConfig, make_controller
+    from pushlab.episode.config import EpisodeConfig
+    from pushlab.episode.runner import make_controller
 
     return make_controller(EpisodeConfig.from_dict(config))
 
@@ -44,7 +46,7 @@ class EchoCore:
 
         n = len(state.q)
         return JointCommand(seq=state.seq, q_des=list(state.q), qd_des=[0.0] * n, kp=[100.0] * n,
-                            kd=[1.0] * n, tau_ff=[0.0] * n, strategy="hold")
+                            kd=[1.0] * n, tau_ff=[0.0] * n, strategy=Strategy.HOLD)
 
 
 FACTORIES: dict[str, Factory] = {"walking": default_factory, "echo": EchoCore}

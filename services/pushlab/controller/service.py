@@ -85,7 +85,7 @@ class ControllerService:
         for robot, stats in list(self.dispatch.stats.items()):
             if now - stats.last_seen > ACTIVE_S:
                 continue
-            body = {"role": "controller", "instance": self.instance, "health": "ok",
+            body = {"role": keys.ROLE_CONTROLLER, "instance": self.instance, "health": "ok",
                     **self.dispatch.status(robot)}
             self._pub(robot, keys.STATUS).put(encode("status", body, robot))
 

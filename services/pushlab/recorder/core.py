@@ -25,7 +25,7 @@ from pushlab.recorder import predictions
 from pushlab.recorder.model import RobotModel
 from pushlab.recorder.recording import EpisodeRecording
 from pushlab.transport import keys
-from pushlab.transport.messages import SCHEMAS, DecodeError, loads
+from pushlab.transport.messages import STREAMS, DecodeError, EpisodeMsg, decode, decode_body
 
 log = logging.getLogger("pushlab.recorder")
 
@@ -35,8 +35,10 @@ LOGGED: tuple[str, ...] = (keys.JOINTS, keys.ZMP, keys.BODIES, keys.PUSH, keys.S
 #: Streams whose first message for a new episode opens its recording.
 OPENS: frozenset[str] = frozenset({keys.JOINTS, keys.ZMP, keys.BODIES, keys.PUSH, keys.STRATEGY, keys.EPISODE})
 SKIPPED: frozenset[str] = frozenset({keys.STATE, keys.COMMAND})
-_SCHEMA = {**{s: SCHEMAS[s] for s in LOGGED if s in SCHEMAS}, predictions.PREDICTION: predictions.SCHEMA}
+_LOGGED = frozenset(LOGGED) & frozenset(STREAMS)
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
+UNFINISHED = "unfinished"  # in the file name of a recording whose summary never came
+NO_PUSH = "nopush"
 
 
 @dataclass
@@ -45,6 +47,7 @@ class _Open:
     started: datetime
     last_flush: float
     finished_at: float | None = None
+    summary_dict: dict | None = None  # the summary as received (``Closed.summary``)
 
 
 @dataclass
@@ -95,26 +98,27 @@ class RecorderCore:
             return
         robot, stream = route
         try:
-            msg = loads(payload)
-        except DecodeError:
-            self.dropped["not_json"] += 1
+            obj = decode(payload, stream)
+        except DecodeError as exc:
+            self.dropped["not_json" if exc.reason == "not_json" else "bad_schema"] += 1
             return
-        if not isinstance(msg, dict) or msg.get("schema") != _SCHEMA[stream]:
-            self.dropped["bad_schema"] += 1
-            return
-        episode = msg.get("episode") or msg.get("episode_id")  # the summary names it episode_id
+        episode = obj.get("episode") or obj.get("episode_id")  # the summary names it episode_id
         if not isinstance(episode, str) or not episode:
             self.counts[f"{stream}_no_episode"] += 1  # e.g. the status of an idle sim
+            return
+        try:
+            msg = decode_body(stream, obj)
+        except DecodeError as exc:
+            self.dropped[f"bad_{stream}"] += 1
+            log.warning("recorder: bad %s message for %s/%s: %s", stream, robot, episode, exc)
             return
         self.counts[stream] += 1
         rec = self._recording(robot, episode, stream)
         if rec is None:
             return
-        try:
-            self._dispatch(rec, stream, msg)
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
-            self.dropped[f"bad_{stream}"] += 1
-            log.warning("recorder: bad %s message for %s/%s: %r", stream, robot, episode, exc)
+        if isinstance(msg, EpisodeMsg):
+            rec.summary_dict = obj
+        self._dispatch(rec, stream, msg)
 
     def _route(self, key: str) -> tuple[str, str] | str:
         """``(robot, stream)`` of a key the recorder logs, else the reason it does not (cached per key)."""
@@ -124,9 +128,9 @@ class RecorderCore:
             robot, stream = keys.parse_robot_key(key)
         except ValueError:
             return "not_a_robot_key"
-        return (robot, stream) if stream in _SCHEMA else "skipped"
+        return (robot, stream) if stream in _LOGGED else "skipped"
 
-    def _dispatch(self, o: _Open, stream: str, msg: dict) -> None:
+    def _dispatch(self, o: _Open, stream: str, msg: Any) -> None:
         rec = o.rec
         if stream == keys.JOINTS:
             rec.add_joints(msg)
@@ -198,13 +202,13 @@ class RecorderCore:
         rec.close()
         s = rec.summary
         if s is None:
-            name = f"{self._stem(o.started, robot, 'unfinished')}-{episode}.rrd"
+            name = f"{self._stem(o.started, robot, UNFINISHED)}-{episode}.rrd"
         else:
-            levels = "-".join(p.get("level", "push") for p in s.get("pushes") or []) or "nopush"
-            name = f"{self._stem(o.started, robot, str(s.get('gait', 'gait')))}-{_SAFE.sub('_', levels)}-{episode}.rrd"
+            levels = "-".join(p.level for p in s.pushes) or NO_PUSH
+            name = f"{self._stem(o.started, robot, s.gait)}-{_SAFE.sub('_', levels)}-{episode}.rrd"
         final = self.out / name
         rec.path.replace(final)
-        c = Closed(final, robot, episode, dict(rec.rows), rec.gaps, s is not None, s)
+        c = Closed(final, robot, episode, dict(rec.rows), rec.gaps, s is not None, o.summary_dict)
         self.closed.append(c)
         log.info("recorder: wrote %s (%s)", final, json.dumps(c.rows))
         if self.on_closed is not None:

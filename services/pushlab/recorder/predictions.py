@@ -7,16 +7,16 @@ script) publishes the answer here to get it into the episode's recording. Payloa
     {"schema": "pushlab.prediction/1", "robot": "walker", "episode": "<id>", "task": "push",
      "label": "medium", "model_id": "...", "truth": "medium" | null, "t": <sim time s> | null}
 
-The key and schema live in ``pushlab.transport.keys`` and ``pushlab.transport.messages``.
+The key lives in ``pushlab.transport.keys``, the schema and ``PredictionMsg`` in
+``pushlab.transport.messages``.
 """
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 from pushlab.transport.keys import PREDICTION, prediction_key
-from pushlab.transport.messages import SCHEMAS
+from pushlab.transport.messages import SCHEMAS, encode
 
 SCHEMA = SCHEMAS[PREDICTION]
 __all__ = ["PREDICTION", "SCHEMA", "encode_prediction", "prediction_key"]
@@ -24,6 +24,6 @@ __all__ = ["PREDICTION", "SCHEMA", "encode_prediction", "prediction_key"]
 
 def encode_prediction(robot: str, episode: str, task: str, label: str, model_id: str | None = None,
                       truth: str | None = None, t: float | None = None, **extra: Any) -> bytes:
-    body = {"schema": SCHEMA, "robot": robot, "episode": episode, "task": task, "label": label,
-            "model_id": model_id, "truth": truth, "t": t, **extra}
-    return json.dumps(body, separators=(",", ":")).encode()
+    """A ``PredictionMsg`` payload (the recorder decodes it with ``decode_stream``)."""
+    body = {"episode": episode, "task": task, "label": label, "model_id": model_id, "truth": truth, "t": t, **extra}
+    return encode(PREDICTION, body, robot)

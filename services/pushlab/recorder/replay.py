@@ -10,7 +10,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 from pushlab.transport import keys
-from pushlab.transport.messages import encode, joints_body, zmp_body
+from pushlab.transport.messages import EndReason, bodies_body, encode, joints_body, strategy_body, zmp_body
+from pushlab.vocabulary import Strategy
 
 
 def episode_events(cfg, robot: str = "walker", episode: str = "replay0000001",
@@ -22,7 +23,7 @@ def episode_events(cfg, robot: str = "walker", episode: str = "replay0000001",
     plant = ep.plant  # the core's tick order: measure and log each state once, step per command
     every = max(1, round(cfg.control_hz / bodies_hz)) if bodies_hz > 0 else 0
     cmd = None
-    strategy = None
+    strategy: Strategy | None = None
     pushes_sent = 0
     while True:
         st = plant.state
@@ -30,14 +31,13 @@ def episode_events(cfg, robot: str = "walker", episode: str = "replay0000001",
         yield keys.joints_key(robot), encode("joints", {"episode": episode, **joints_body(st, cmd)}, robot)
         yield keys.zmp_key(robot), encode("zmp", {"episode": episode, **zmp_body(st.seq, st.t, meas)}, robot)
         if every and st.seq % every == 0:
-            poses = {n: {"pos": list(p), "quat": list(q)} for n, (p, q) in plant.world.body_poses().items()}
-            yield keys.bodies_key(robot), encode("bodies", {"episode": episode, "seq": st.seq, "t": st.t,
-                                                            "bodies": poses}, robot)
+            body = bodies_body(st.seq, st.t, plant.body_poses())
+            yield keys.bodies_key(robot), encode("bodies", {"episode": episode, **body}, robot)
         if plant.finished():
             break
         cmd = ep.controller.step(st)
         if cmd.strategy != strategy:
-            body = {"episode": episode, "seq": st.seq, "t": st.t, "strategy": cmd.strategy, "previous": strategy}
+            body = {"episode": episode, **strategy_body(st.seq, st.t, cmd.strategy, strategy)}
             yield keys.strategy_key(robot), encode("strategy", body, robot)
             strategy = cmd.strategy
         plant.step(cmd)
@@ -45,6 +45,6 @@ def episode_events(cfg, robot: str = "walker", episode: str = "replay0000001",
             body = {"episode": episode, "seq": plant.state.seq, **p.to_dict()}
             yield keys.push_key(robot), encode("push", body, robot)
             pushes_sent += 1
-    extra = {"episode_id": episode, "end_reason": "fell" if plant.fell else "done"}
+    extra = {"episode_id": episode, "end_reason": EndReason.FELL if plant.fell else EndReason.DONE}
     summary = plant.summary(extra)
     yield keys.episode_key(robot), encode("episode", summary, robot)

@@ -31,7 +31,7 @@ from pushlab.transport.messages import loads
 from pushlab.transport.zenoh_config import LOOPBACK, ZenohOptions, build_config
 
 log = logging.getLogger("pushlab.recorder")
-ROLE = "recorder"
+ROLE = keys.ROLE_RECORDER
 SUBSCRIPTION = f"{keys.PREFIX}/**"
 SUBSCRIBE_MODES = ("logged", "all")
 CHANNEL_CAPACITY = 1 << 18  # samples per channel; a full channel would push back on the publishers

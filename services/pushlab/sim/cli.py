@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from pushlab.sim.timing import Timing
 from pushlab.transport import keys
 from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
+
+DEFAULTS = Timing()
 
 
 def register(sub, serve_sub) -> None:  # noqa: ARG001
@@ -13,12 +16,14 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p.add_argument("--robot", required=True, metavar="ID", type=robot_id, help="robot id (one key chunk)")
     p.add_argument("--bodies-hz", type=float, default=keys.BODIES_HZ,
                    help=f"body poses rate in sim time (default {keys.BODIES_HZ:g}; 0 = off)")
-    p.add_argument("--lockstep-timeout", type=float, default=2.0, metavar="S",
-                   help="lockstep: degraded after this long without a command (default 2)")
-    p.add_argument("--deadline-misses", type=int, default=20, metavar="N",
-                   help="realtime: degraded after N consecutive deadline misses (default 20)")
-    p.add_argument("--give-up", type=float, default=60.0, metavar="S",
-                   help="end the episode after this long degraded (default 60)")
+    p.add_argument("--lockstep-timeout", type=float, default=DEFAULTS.lockstep_timeout_s, metavar="S",
+                   help="lockstep: degraded after this long without a command "
+                        f"(default {DEFAULTS.lockstep_timeout_s:g})")
+    p.add_argument("--deadline-misses", type=int, default=DEFAULTS.degrade_after_misses, metavar="N",
+                   help="realtime: degraded after N consecutive deadline misses "
+                        f"(default {DEFAULTS.degrade_after_misses})")
+    p.add_argument("--give-up", type=float, default=DEFAULTS.give_up_s, metavar="S",
+                   help=f"end the episode after this long degraded (default {DEFAULTS.give_up_s:g})")
     p.add_argument("--telemetry-drop", action="store_true",
                    help="let zenoh drop joints/zmp/bodies under congestion instead of blocking the sim")
     add_zenoh_args(p)
@@ -28,7 +33,6 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
 def _serve(args: argparse.Namespace) -> int:
     import logging
 
-    from pushlab.sim.run import Timing
     from pushlab.sim.service import serve
     from pushlab.transport.zenoh_config import ZenohOptions
 

@@ -18,7 +18,9 @@ from collections.abc import Sequence
 from typing import Any
 
 from pushlab.transport import keys
+from pushlab.transport.codec import dumps, loads
 from pushlab.transport.zenoh_config import ZenohOptions, build_config, free_port, loopback_endpoint
+from pushlab.vocabulary import Clock
 
 STOP_TIMEOUT_S = 5.0
 _COUNTER = itertools.count()
@@ -119,14 +121,14 @@ class LocalStack:
         return ZenohOptions(mode="client", connect=[self.endpoint])
 
 
-def start_request(cfg: Any, clock: str = "lockstep") -> dict:
+def start_request(cfg: Any, clock: str = Clock.LOCKSTEP) -> dict:
     """The ``control/start`` request for an ``EpisodeConfig``."""
     d = cfg.to_dict()
     d["pushes"] = [{k: v for k, v in p.items() if v is not None} for p in d.get("pushes", [])]
     return {**d, "clock": clock}
 
 
-def run_via_zenoh(cfg: Any, clock: str = "lockstep", robot: str = "walker", timeout_s: float = 300.0,
+def run_via_zenoh(cfg: Any, clock: str = Clock.LOCKSTEP, robot: str = "walker", timeout_s: float = 300.0,
                   log_dir: str | None = None) -> dict:
     """Run ``cfg`` (an ``EpisodeConfig``) through router + sim + controller subprocesses on
     loopback; return the episode summary the sim published (without ``schema`` / ``robot``)."""
@@ -136,7 +138,7 @@ def run_via_zenoh(cfg: Any, clock: str = "lockstep", robot: str = "walker", time
         episodes: queue.SimpleQueue = queue.SimpleQueue()
         sub = s.declare_subscriber(keys.episode_key(robot), episodes.put)
         wait_for_tokens(s, [keys.sim_live_key(robot)], [keys.controller_live_selector()])
-        replies = list(s.get(keys.control_key(robot, "start"), payload=json.dumps(start_request(cfg, clock)),
+        replies = list(s.get(keys.control_key(robot, "start"), payload=dumps(start_request(cfg, clock)),
                              encoding=zenoh.Encoding.APPLICATION_JSON, timeout=30.0))
         if not replies:
             raise RuntimeError("the sim worker did not answer control/start")
@@ -155,7 +157,7 @@ def run_via_zenoh(cfg: Any, clock: str = "lockstep", robot: str = "walker", time
                 if dead:
                     raise RuntimeError(f"{dead} exited:\n{stack.services[dead[0]].log_tail()}") from None
         sub.undeclare()
-        summary = json.loads(sample.payload.to_bytes())
+        summary = loads(sample.payload)
     summary.pop("schema", None)
     summary.pop("robot", None)
     return summary

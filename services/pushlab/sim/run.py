@@ -6,7 +6,7 @@ the plant does with them. The safe posture while no controller answers:
     joint targets ramp (smoothstep, ``HOLD_RAMP_S`` of sim time) from the last commanded targets
     to the episode's initial standing posture (both soles flat under the hips), with the last
     command's stiffness and damping (``HOLD_KP`` / ``HOLD_KD`` if there was none), zero velocity
-    and feed-forward, strategy ``"hold"``.
+    and feed-forward, strategy ``Strategy.HOLD``.
 
 When a controller returns and the robot has settled in that posture (both feet loaded, COM
 slower than ``SETTLED_SPEED``, or after ``SETTLE_MAX_S`` whatever its state), a new *segment*
@@ -20,12 +20,16 @@ import math
 import time
 import uuid
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 
 import numpy as np
 
 from pushlab.episode.runner import EpisodeSim
 from pushlab.robot import NUM_JOINTS
 from pushlab.state import JointCommand, RobotState
+from pushlab.vocabulary import Clock, Strategy, Support
+
+__all__ = ["HOLD_RAMP_S", "EpisodeRun", "RunMode"]
 
 HOLD_RAMP_S = 0.3
 HOLD_KP = 3000.0
@@ -33,30 +37,28 @@ HOLD_KD = 30.0
 SETTLED_SPEED = 0.05  # m/s of the COM (horizontal)
 SETTLED_LOAD = 0.15  # each foot carries at least this fraction of the weight
 SETTLE_MAX_S = 3.0  # sim time in the hold after which control is handed back anyway
+HEALTH_OK = "ok"
+HEALTH_DEGRADED = "degraded"
+
+
+class RunMode(StrEnum):
+    """Where an episode run is (``status.state`` while it runs)."""
+
+    WAITING = "waiting"  # for a controller to appear
+    RUNNING = "running"  # a controller answers the states
+    DEGRADED = "degraded"  # no controller answers: the safe posture is held
 
 
 @dataclass
-class Timing:
-    """Knobs of the clocks and of fault handling (seconds of wall time unless noted)."""
-
-    lockstep_timeout_s: float = 2.0  # lockstep: no command this long -> degraded
-    resend_s: float = 0.25  # lockstep: repeat the state this often while waiting
-    deadline_fraction: float = 0.8  # realtime: a command is late after this part of the period
-    degrade_after_misses: int = 20  # realtime: this many consecutive misses -> degraded
-    retry_s: float = 1.0  # degraded: try a present controller again this often
-    give_up_s: float = 60.0  # degraded this long -> the episode ends
-
-
-@dataclass
-class Run:
-    """A running episode."""
+class EpisodeRun:
+    """An episode the sim worker runs: its plant, clock, segments and counters."""
 
     robot: str
     config: dict  # EpisodeConfig.to_dict()
-    clock: str  # lockstep | realtime
+    clock: Clock
     plant: EpisodeSim
     id: str = field(default_factory=lambda: uuid.uuid4().hex[:12])
-    mode: str = "waiting"  # waiting | running | degraded
+    mode: RunMode = RunMode.WAITING
     segment: int = 0
     origin: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # segment frame: x, y, yaw
     segment_config: dict = field(default_factory=dict)
@@ -64,7 +66,7 @@ class Run:
     recovery_offset: int = 0
     last_cmd: JointCommand | None = None
     last_cmd_segment: int = -1  # segment of the last command from a controller
-    strategy: str | None = None
+    strategy: Strategy | None = None
     # counters
     deadline_misses: int = 0
     consecutive_misses: int = 0
@@ -120,7 +122,7 @@ class Run:
 
     # -- degraded -----------------------------------------------------------------------------
     def degrade(self, reason: str, now: float) -> None:
-        self.mode = "degraded"
+        self.mode = RunMode.DEGRADED
         self.degraded_since = now
         self.degrade_reason = reason
         self.degraded_events += 1
@@ -140,8 +142,8 @@ class Run:
         mid = self.feet_midpoint()
         return JointCommand(
             seq=self.state.seq, q_des=[float(v) for v in q], qd_des=[0.0] * NUM_JOINTS, kp=list(kp),
-            kd=list(kd), tau_ff=[0.0] * NUM_JOINTS, strategy="hold", zmp_ref=mid,
-            com_ref=[mid[0], mid[1], float(self.state.com[2])], support="double",
+            kd=list(kd), tau_ff=[0.0] * NUM_JOINTS, strategy=Strategy.HOLD, zmp_ref=mid,
+            com_ref=[mid[0], mid[1], float(self.state.com[2])], support=Support.DOUBLE,
             steps_completed=self.steps_completed(),
             recovery_steps=0 if last is None else last.recovery_steps, done=False,
         )
@@ -175,7 +177,7 @@ class Run:
         if self.degraded_since is not None:
             self.degraded_s += now - self.degraded_since
         self.degraded_since = None
-        self.mode = "running"
+        self.mode = RunMode.RUNNING
         self.handovers += 1
         self.consecutive_misses = 0
         self.next_tick = now
@@ -216,8 +218,8 @@ class Run:
     def status(self) -> dict:
         return {
             "episode": self.id, "clock": self.clock, "state": self.mode,
-            "health": "degraded" if self.mode == "degraded" else "ok",
-            "degraded": self.mode == "degraded", "degrade_reason": self.degrade_reason,
+            "health": HEALTH_DEGRADED if self.mode == RunMode.DEGRADED else HEALTH_OK,
+            "degraded": self.mode == RunMode.DEGRADED, "degrade_reason": self.degrade_reason,
             "segment": self.segment, "seq": self.state.seq, "t": self.state.t,
             "deadline_misses": self.deadline_misses, "late_commands": self.late_commands,
             "resends": self.resends, "handovers": self.handovers,

@@ -46,6 +46,7 @@ CONTROL_VERBS: tuple[str, ...] = ("start", "push", "stop", "reset")
 ROLE_SIM = "sim"
 ROLE_CONTROLLER = "controller"
 ROLE_ROUTER = "router"
+ROLE_RECORDER = "recorder"
 #: The robot chunk of a controller token that serves every robot (not a valid robot id).
 ALL_ROBOTS = "_all"
 

@@ -1,40 +1,32 @@
-"""Payloads of every pushlab Zenoh stream: schema-versioned JSON objects.
+"""Payloads of every pushlab Zenoh stream: schema-versioned JSON objects, typed at both ends.
 
 Every message is one JSON object (Zenoh encoding ``application/json``) whose ``schema`` field
 names its kind and version, e.g. ``"pushlab.state/1"``; any client decodes it with a JSON
-parser. Floats are written in their shortest round-trip form (Python's repr, or orjson's when
-orjson is installed: the same numbers, about 30x faster), so a ``RobotState`` or
-``JointCommand`` decoded on the other side is bit-identical to the one sent. Non-finite floats
-(no JSON equivalent) become ``null``.
+parser (``pushlab.transport.codec`` writes shortest round-trip floats, so a ``RobotState`` or
+``JointCommand`` decoded on the other side is bit-identical to the one sent).
 
-High-rate messages (state, command) are plain dicts checked by a small field table (fast);
-control-verb requests are pydantic models so that a bad request gets a precise reason.
+Each stream has one dataclass here and one decoder (``decode_<stream>``, or ``decode_stream``):
+the envelope (object, schema), then every field checked by ``pushlab.transport.fields`` (strict
+JSON types, finite numbers, bounded lists). Fields a message does not name are ignored, so a
+newer sender stays readable. Control requests are in ``pushlab.transport.requests``.
 """
 
 from __future__ import annotations
 
-import json
-import math
 from collections import Counter
 from dataclasses import dataclass
 from dataclasses import fields as dataclass_fields
-from typing import Any, Literal
+from enum import StrEnum
+from typing import Any
 
-import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
-
-from pushlab.config import CONTROL_HZ, GAIT_NAMES, PHYSICS_HZ, PUSH_LEVEL_NAMES
 from pushlab.robot import JOINT_NAMES, NUM_JOINTS
 from pushlab.state import JointCommand, RobotState
+from pushlab.transport import codec
+from pushlab.transport.fields import MAX_ITEMS, Row, is_nums, table
+from pushlab.vocabulary import Clock, PushMode, Region, Strategy, StrategySet
+from pushlab.world.pushes import LEVEL_NAMES
 
-try:  # optional fast codec; the standard library gives the same messages
-    import orjson as _orjson
-
-    _ORJSON_OPTS = _orjson.OPT_SERIALIZE_NUMPY
-except ImportError:  # pragma: no cover - depends on the environment
-    _orjson = None
-    _ORJSON_OPTS = 0
-
+PushLevelName = str  # a PushLevel or "impulse" (pushlab.world.pushes.LEVEL_NAMES)
 VERSION = 1
 ENCODING = "application/json"
 KINDS: tuple[str, ...] = (
@@ -42,7 +34,7 @@ KINDS: tuple[str, ...] = (
     "model", "reply", "prediction",
 )
 SCHEMAS: dict[str, str] = {k: f"pushlab.{k}/{VERSION}" for k in KINDS}
-CLOCKS: tuple[str, ...] = ("lockstep", "realtime")
+dumps = codec.dumps
 
 
 class DecodeError(ValueError):
@@ -54,44 +46,14 @@ class DecodeError(ValueError):
         self.detail = detail
 
 
-# ----------------------------------------------------------------------------- encoding
+# ----------------------------------------------------------------------------- envelope
 
-def _default(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, tuple | set):
-        return list(o)
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def _finite(o: Any) -> Any:
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: _finite(v) for k, v in o.items()}
-    if isinstance(o, list | tuple):
-        return [_finite(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _finite(o.tolist())
-    if isinstance(o, np.generic):
-        return _finite(o.item())
-    return o
-
-
-def dumps(obj: dict) -> bytes:
-    """Strict JSON bytes; NaN / inf become ``null``. Uses orjson when it is installed (the same
-    JSON, shortest round-trip floats too, about 30x faster), else the standard library."""
-    if _orjson is not None:
-        try:
-            return _orjson.dumps(obj, default=_default, option=_ORJSON_OPTS)
-        except TypeError:  # e.g. an int beyond 64 bits: let the standard library say it
-            pass
+def loads(payload: Any) -> Any:
+    """Parse JSON from bytes / str / ZBytes; raise ``DecodeError("not_json")``."""
     try:
-        return json.dumps(obj, separators=(",", ":"), allow_nan=False, default=_default).encode()
-    except ValueError:
-        return json.dumps(_finite(obj), separators=(",", ":"), allow_nan=False).encode()
+        return codec.loads(payload)
+    except (TypeError, ValueError) as exc:
+        raise DecodeError("not_json", f"payload is not JSON ({exc})") from None
 
 
 def encode(kind: str, body: dict, robot: str | None = None) -> bytes:
@@ -103,115 +65,31 @@ def encode(kind: str, body: dict, robot: str | None = None) -> bytes:
     return dumps(head)
 
 
-# ----------------------------------------------------------------------------- decoding
-
-def _as_bytes(payload: Any) -> bytes:
-    if payload is None:
-        return b""
-    if isinstance(payload, bytes | bytearray | memoryview):
-        return bytes(payload)
-    if isinstance(payload, str):
-        return payload.encode()
-    to_bytes = getattr(payload, "to_bytes", None)  # zenoh.ZBytes
-    if to_bytes is not None:
-        return to_bytes()
-    raise DecodeError("not_json", f"unsupported payload type {type(payload).__name__}")
-
-
-def loads(payload: Any) -> Any:
-    """Parse JSON from bytes / str / ZBytes; raise ``DecodeError("not_json")``."""
-    raw = _as_bytes(payload)
-    try:
-        return _orjson.loads(raw) if _orjson is not None else json.loads(raw)
-    except (UnicodeDecodeError, ValueError) as exc:  # orjson.JSONDecodeError is a ValueError
-        raise DecodeError("not_json", f"payload is not JSON ({exc})") from None
-
-
 def decode(payload: Any, kind: str) -> dict:
-    """Parse a message of ``kind``: a JSON object with the right ``schema`` and required fields."""
+    """Parse the envelope of a message of ``kind``: a JSON object with the right ``schema``."""
     obj = loads(payload)
     if not isinstance(obj, dict):
         raise DecodeError("not_object", f"expected a JSON object, got {type(obj).__name__}")
     schema = obj.get("schema")
     if schema != SCHEMAS[kind]:
         raise DecodeError("bad_schema", f"expected schema {SCHEMAS[kind]!r}, got {schema!r}")
-    missing = [f for f in REQUIRED.get(kind, ()) if f not in obj]
-    if missing:
-        raise DecodeError("missing_field", f"{kind} message lacks {missing}")
     return obj
 
 
-# Field checks for the messages services consume (fast: no pydantic on the 200 Hz path). The
-# tables follow the dataclasses' annotations, so a field added to RobotState is checked too.
-def _num(x: Any) -> bool:
-    return (type(x) is float and math.isfinite(x)) or type(x) is int
-
-
-def _nums(v: Any, n: int | None = None) -> bool:
-    """A list of finite numbers (of length ``n``): one ``sum`` in C instead of a Python loop
-    (strings, None, lists and dicts make it raise; NaN / inf make the total non-finite)."""
-    if type(v) is not list or (n is not None and len(v) != n):
-        return False
-    try:
-        return math.isfinite(sum(v))
-    except TypeError:
-        return False
-
-
-def _int(v: Any) -> bool:
-    return type(v) is int and v >= 0
-
-
-def _check_for(annotation: str, length: int | None = None):
-    a = annotation.replace(" ", "")
-    nullable = a.endswith("|None")
-    a = a.removesuffix("|None")
-    if a == "int":
-        base = _int
-    elif a == "float":
-        base = _num
-    elif a == "str":
-        base = lambda v: isinstance(v, str)  # noqa: E731
-    elif a == "bool":
-        base = lambda v: isinstance(v, bool)  # noqa: E731
-    elif a == "list[float]":
-        base = lambda v: _nums(v, length)  # noqa: E731
-    elif a == "list[list[float]]":
-        base = lambda v: isinstance(v, list) and all(_nums(x) for x in v)  # noqa: E731
-    elif a == "list[list[float]|None]":
-        base = lambda v: isinstance(v, list) and all(x is None or _nums(x) for x in v)  # noqa: E731
-    else:
-        base = lambda v: True  # noqa: E731
-    if nullable:
-        return lambda v: v is None or base(v)
-    return base
-
-
-def _table(cls, lengths: dict[str, int]) -> dict:
-    return {f.name: _check_for(str(f.type), lengths.get(f.name)) for f in dataclass_fields(cls)}
-
-
-_STATE_FIELDS = _table(RobotState, {"q": NUM_JOINTS, "qd": NUM_JOINTS})
-_COMMAND_FIELDS = _table(JointCommand, {n: NUM_JOINTS for n in ("q_des", "qd_des", "kp", "kd", "tau_ff")})
-REQUIRED: dict[str, tuple[str, ...]] = {
-    "state": ("robot", "episode", "segment", "origin", "config", *_STATE_FIELDS),
-    "command": ("robot", "episode", "segment", *_COMMAND_FIELDS),
-}
-
-
-def _check_fields(obj: dict, table: dict, kind: str) -> None:
-    for name, check in table.items():
-        if not check(obj[name]):
-            raise DecodeError("bad_field", f"{kind}.{name} has a bad value: {obj[name]!r:.80}")
-
-
-def _check_envelope(obj: dict, kind: str) -> None:
-    if not isinstance(obj["robot"], str):
-        raise DecodeError("bad_field", f"{kind}.robot must be a string")
-    if not isinstance(obj["episode"], str):
-        raise DecodeError("bad_field", f"{kind}.episode must be a string")
-    if not _int(obj["segment"]):
-        raise DecodeError("bad_field", f"{kind}.segment must be a non-negative integer")
+def fill(rows: tuple[Row, ...], obj: dict, kind: str) -> dict[str, Any]:
+    """The checked (and converted) values of ``rows`` in ``obj``; a missing optional is left out."""
+    missing = [r.name for r in rows if r.required and r.name not in obj]
+    if missing:
+        raise DecodeError("missing_field", f"{kind} message lacks {missing}")
+    out: dict[str, Any] = {}
+    for r in rows:
+        if r.name not in obj:
+            continue
+        v = obj[r.name]
+        if not r.check(v):
+            raise DecodeError("bad_field", f"{kind}.{r.name} has a bad value: {v!r:.80}")
+        out[r.name] = v if r.convert is None else r.convert(v)
+    return out
 
 
 # ----------------------------------------------------------------------------- state / command
@@ -243,6 +121,35 @@ class CommandMsg:
     ctrl_us: float | None = None  # the controller's own time for this answer
 
 
+@dataclass
+class _Envelope:
+    robot: str
+    episode: str
+    segment: int
+
+
+@dataclass
+class _StateEnvelope(_Envelope):
+    origin: list[float]
+    config: dict
+
+
+@dataclass
+class _CommandEnvelope(_Envelope):
+    ctrl_us: float | None = None
+
+
+#: Lengths of the lists of the control loop (per joint, or fixed by the robot: 2 feet, xyz, wxyz).
+LENGTHS: dict[str, int] = {
+    **{n: NUM_JOINTS for n in ("q", "qd", "q_des", "qd_des", "kp", "kd", "tau_ff", "names")},
+    **{n: 3 for n in ("base_pos", "base_linvel", "base_angvel", "accel", "gyro", "com", "com_vel", "com_ref",
+                      "impulse_vec", "com_vel_before", "com_vel_after")},
+    **{n: 2 for n in ("foot_force", "foot_pos", "foot_yaw", "zmp", "foot_cop", "zmp_ref", "capture_point",
+                      "contact")},
+    "base_quat": 4, "quat": 4, "pos": 3,
+}
+_STATE_ROWS = table(_StateEnvelope, {"origin": 3}) + table(RobotState, LENGTHS)
+_COMMAND_ROWS = table(_CommandEnvelope) + table(JointCommand, LENGTHS)
 _STATE_NAMES = tuple(f.name for f in dataclass_fields(RobotState))
 _COMMAND_NAMES = tuple(f.name for f in dataclass_fields(JointCommand))
 
@@ -261,15 +168,9 @@ def encode_state(
 
 
 def decode_state(payload: Any) -> StateMsg:
-    obj = decode(payload, "state")
-    _check_envelope(obj, "state")
-    if not isinstance(obj["config"], dict):
-        raise DecodeError("bad_field", "state.config must be an object")
-    if not _nums(obj["origin"], 3):
-        raise DecodeError("bad_field", "state.origin must be [x, y, yaw]")
-    _check_fields(obj, _STATE_FIELDS, "state")
-    state = RobotState(**{k: obj[k] for k in _STATE_NAMES})
-    return StateMsg(obj["robot"], obj["episode"], obj["segment"], obj["origin"], obj["config"], state)
+    v = fill(_STATE_ROWS, decode(payload, "state"), "state")
+    state = RobotState(**{k: v[k] for k in _STATE_NAMES})
+    return StateMsg(v["robot"], v["episode"], v["segment"], v["origin"], v["config"], state)
 
 
 def encode_command(robot: str, episode: str, cmd: JointCommand, segment: int = 0,
@@ -281,18 +182,272 @@ def encode_command(robot: str, episode: str, cmd: JointCommand, segment: int = 0
 
 def decode_command(payload: Any) -> CommandMsg:
     obj = decode(payload, "command")
-    _check_envelope(obj, "command")
-    _check_fields(obj, _COMMAND_FIELDS, "command")
-    cmd = JointCommand(**{k: obj[k] for k in _COMMAND_NAMES})  # the table checked JointCommand.validate()
-    ctrl_us = obj.get("ctrl_us")
-    return CommandMsg(obj["robot"], obj["episode"], obj["segment"], cmd,
-                      float(ctrl_us) if _num(ctrl_us) else None)
+    for name in _COMMAND_NAMES:  # the dataclass's defaults are for building, not for the wire
+        if name not in obj:
+            raise DecodeError("missing_field", f"command message lacks [{name!r}]")
+    v = fill(_COMMAND_ROWS, obj, "command")
+    cmd = JointCommand(**{k: v[k] for k in _COMMAND_NAMES})  # the rows checked JointCommand.validate()
+    return CommandMsg(v["robot"], v["episode"], v["segment"], cmd, v.get("ctrl_us"))
 
 
 # ----------------------------------------------------------------------------- sim streams
 
+def _member_of(values) -> Any:
+    allowed = frozenset(str(v) for v in values)
+    return lambda v: type(v) is str and v in allowed
+
+
+#: Annotations of stream fields that name a vocabulary word, and their checks.
+VOCABULARY = {
+    "Strategy": _member_of(Strategy), "StrategySet": _member_of(StrategySet), "Region": _member_of(Region),
+    "Clock": _member_of(Clock), "PushMode": _member_of(PushMode), "PushLevelName": _member_of(LEVEL_NAMES),
+    "EndReason": lambda v: type(v) is str and v in _END_REASONS,
+}
+
+
+@dataclass
+class JointsMsg:
+    """``pushlab/<robot>/joints``: angles / velocities of all 12 joints, named; ``q_des`` of the
+    command that led to this state (None for the first)."""
+
+    episode: str
+    seq: int
+    t: float
+    names: list[str]
+    q: list[float]
+    qd: list[float]
+    q_des: list[float] | None
+    robot: str | None = None
+
+
+@dataclass
+class ZmpMsg:
+    """``pushlab/<robot>/zmp``: ``ZmpMeasurement.to_dict()`` stamped with seq and t."""
+
+    episode: str
+    seq: int
+    t: float
+    zmp: list[float] | None
+    zmp_ref: list[float]
+    support_polygon: list[list[float]]
+    safe_polygon: list[list[float]]
+    region: Region
+    margin: float | None
+    safe_margin: float | None
+    capture_point: list[float]
+    cp_margin: float | None
+    com: list[float]
+    contact: list[bool]
+    robot: str | None = None
+
+
+@dataclass
+class BodyPose:
+    pos: list[float]  # world, m
+    quat: list[float]  # w, x, y, z
+
+
+@dataclass
+class BodiesMsg:
+    """``pushlab/<robot>/bodies``: the world pose of each body (trunk, links, feet, ball)."""
+
+    episode: str
+    seq: int
+    t: float
+    bodies: dict[str, BodyPose]
+    robot: str | None = None
+
+
+@dataclass
+class PushMsg:
+    """``pushlab/<robot>/push``: a delivered push (``PushRecord``), once its effect is measured."""
+
+    episode: str
+    seq: int
+    level: PushLevelName
+    time_s: float
+    angle_deg: float
+    mode: PushMode
+    ball_speed_mps: float
+    impulse_ns: float
+    impulse_vec: list[float]
+    delta_v_mps: float
+    com_vel_before: list[float]
+    com_vel_after: list[float]
+    robot: str | None = None
+
+
+@dataclass
+class StrategyMsg:
+    """``pushlab/<robot>/strategy``: the active strategy changed at ``seq``."""
+
+    episode: str
+    seq: int
+    t: float
+    strategy: Strategy
+    previous: Strategy | None
+    robot: str | None = None
+
+
+class EndReason(StrEnum):
+    """Why an episode ended (``end_reason`` of its summary)."""
+
+    DONE = "done"
+    FELL = "fell"
+    STOPPED = "stopped"  # control/stop
+    INTERRUPTED = "interrupted"  # the worker shut down
+    NO_CONTROLLER = "no controller"  # degraded longer than the sim's give-up time
+
+
+@dataclass
+class PushOutcome:
+    """One push of an episode summary: the delivered push and what the controller did about it."""
+
+    level: PushLevelName
+    time_s: float
+    angle_deg: float
+    mode: PushMode
+    ball_speed_mps: float
+    impulse_ns: float
+    impulse_vec: list[float]
+    delta_v_mps: float
+    com_vel_before: list[float]
+    com_vel_after: list[float]
+    strategy: Strategy
+    steps_taken: int
+    recovered: bool
+    capture_point_margin_m: float | None
+
+
+@dataclass
+class EpisodeMsg:
+    """``pushlab/<robot>/episode``: the summary ``pushlab walk --json`` prints; the sim adds its
+    transport counters (optional here: an in-process replay has none)."""
+
+    gait: str
+    speed_mps: float
+    steps_planned: int
+    seed: int
+    control_hz: int
+    strategies: StrategySet
+    fell: bool
+    steps_completed: int
+    sim_time_s: float
+    wall_time_s: float
+    distance_m: float
+    zmp_in_support_ratio: float
+    zmp_margin_min_m: float | None
+    zmp_tracking_rms_m: float | None
+    pushes: list[PushOutcome]
+    trajectory_sha256: str
+    episode_id: str | None = None
+    end_reason: EndReason | None = None
+    clock: Clock | None = None
+    deadline_misses: int | None = None
+    late_commands: int | None = None
+    resends: int | None = None
+    degraded_events: int | None = None
+    degraded_s: float | None = None
+    handovers: int | None = None
+    segments: int | None = None
+    control_rtt_us: dict | None = None
+    transport_rtt_us: dict | None = None
+    tick_us: dict | None = None
+    robot: str | None = None
+
+
+@dataclass
+class StatusMsg:
+    """``pushlab/<robot>/status`` of the sim (``role`` sim) or of a controller (``role`` controller)."""
+
+    role: str = "sim"
+    state: str | None = None  # sim: idle | waiting | running | degraded | finished | stopped
+    health: str | None = None  # ok | degraded
+    degraded: bool = False
+    degrade_reason: str | None = None
+    episode: str | None = None
+    clock: Clock | None = None
+    segment: int | None = None
+    seq: int | None = None
+    t: float | None = None
+    controller: bool | None = None
+    controllers: int | None = None
+    episodes: int | None = None
+    deadline_misses: int | None = None
+    late_commands: int | None = None
+    resends: int | None = None
+    handovers: int | None = None
+    degraded_s: float | None = None
+    dropped: dict | None = None
+    instance: str | None = None  # controller
+    states: int | None = None
+    commands: int | None = None
+    resent: int | None = None
+    cores: int | None = None
+    cores_built: int | None = None
+    step_us_mean: float | None = None
+    robot: str | None = None
+
+
+@dataclass
+class PredictionMsg:
+    """``pushlab/<robot>/prediction``: a classifier answer published into the episode's recording."""
+
+    episode: str
+    task: str
+    label: str
+    model_id: str | None = None
+    truth: str | None = None
+    t: float | None = None  # sim time it refers to; None: the end of the episode
+    robot: str | None = None
+
+
+def _is_bodies(v: Any) -> bool:
+    return type(v) is dict and len(v) <= MAX_ITEMS and all(
+        type(k) is str and type(p) is dict and is_nums(p.get("pos"), 3) and is_nums(p.get("quat"), 4)
+        for k, p in v.items())
+
+
+_END_REASONS = frozenset(EndReason)
+_OUTCOME_ROWS = table(PushOutcome, LENGTHS, VOCABULARY)
+
+
+def _is_outcomes(v: Any) -> bool:
+    if type(v) is not list or len(v) > MAX_ITEMS or any(type(p) is not dict for p in v):
+        return False
+    try:
+        for p in v:
+            fill(_OUTCOME_ROWS, p, "episode.pushes")
+    except DecodeError:
+        return False
+    return True
+
+
+_CONVERT = {
+    "bodies": lambda v: {k: BodyPose(p["pos"], p["quat"]) for k, p in v.items()},
+    "pushes": lambda v: [PushOutcome(**fill(_OUTCOME_ROWS, p, "episode.pushes")) for p in v],
+}
+_TYPES = {**VOCABULARY, "dict[str,BodyPose]": _is_bodies, "list[PushOutcome]": _is_outcomes}
+#: The typed message of each stream the sim publishes (and of predictions).
+STREAMS: dict[str, type] = {
+    "joints": JointsMsg, "zmp": ZmpMsg, "bodies": BodiesMsg, "push": PushMsg, "strategy": StrategyMsg,
+    "episode": EpisodeMsg, "status": StatusMsg, "prediction": PredictionMsg,
+}
+_ROWS = {kind: table(cls, LENGTHS, _TYPES, _CONVERT) for kind, cls in STREAMS.items()}
+
+
+def decode_body(kind: str, obj: dict) -> Any:
+    """The typed message of ``kind`` from its parsed envelope (``decode(payload, kind)``)."""
+    return STREAMS[kind](**fill(_ROWS[kind], obj, kind))
+
+
+def decode_stream(kind: str, payload: Any) -> Any:
+    """Parse and check a message of one of ``STREAMS``: a ``JointsMsg``, ``ZmpMsg``, ..."""
+    return decode_body(kind, decode(payload, kind))
+
+
 def joints_body(state: RobotState, cmd: JointCommand | None) -> dict:
-    """``pushlab/<robot>/joints``: angles / velocities of all 12 joints, named."""
+    """The body of a ``joints`` message (without its episode)."""
     return {
         "seq": state.seq, "t": state.t, "names": list(JOINT_NAMES), "q": state.q, "qd": state.qd,
         "q_des": None if cmd is None else cmd.q_des,
@@ -300,9 +455,17 @@ def joints_body(state: RobotState, cmd: JointCommand | None) -> dict:
 
 
 def zmp_body(seq: int, t: float, measurement: dict) -> dict:
-    """``pushlab/<robot>/zmp``: ``ZmpMeasurement.to_dict()`` (zmp, zmp_ref, support_polygon,
-    region, margin, capture_point, com) stamped with seq and t."""
+    """The body of a ``zmp`` message: ``ZmpMeasurement.to_dict()`` stamped with seq and t."""
     return {"seq": seq, "t": t, **measurement}
+
+
+def bodies_body(seq: int, t: float, poses: dict) -> dict:
+    """The body of a ``bodies`` message: ``{name: {pos, quat}}`` at seq and t."""
+    return {"seq": seq, "t": t, "bodies": poses}
+
+
+def strategy_body(seq: int, t: float, strategy: str, previous: str | None) -> dict:
+    return {"seq": seq, "t": t, "strategy": strategy, "previous": previous}
 
 
 # ----------------------------------------------------------------------------- drop counters
@@ -333,99 +496,3 @@ class DropCounter:
         return {"total": self.total, "by_key": by_key}
 
 
-# ----------------------------------------------------------------------------- control requests
-
-class RequestError(ValueError):
-    """A control request that cannot be served; the message is what ``reply_err`` carries."""
-
-
-class _Req(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=False)
-
-
-class PushItem(_Req):
-    """One scheduled push (``PushSpec``): a named level, or an exact impulse with ``impulse_ns``."""
-
-    level: Literal[PUSH_LEVEL_NAMES]  # type: ignore[valid-type]
-    time_s: float = Field(ge=0.0, le=3600.0, allow_inf_nan=False)
-    angle_deg: float = Field(0.0, ge=-360.0, le=360.0, allow_inf_nan=False)
-    speed_mps: float | None = Field(None, gt=0.0, le=20.0, allow_inf_nan=False)
-    impulse_ns: float | None = Field(None, gt=0.0, le=500.0, allow_inf_nan=False)
-
-
-class StartRequest(_Req):
-    """``control/start``: begin an episode (replaces a running one only after ``stop``)."""
-
-    gait: Literal[GAIT_NAMES]  # type: ignore[valid-type]
-    steps: int = Field(10, ge=0, le=1000)
-    speed: float | None = Field(None, gt=0.0, le=2.0, allow_inf_nan=False)
-    seed: int = Field(0, ge=0, le=2**32 - 1)
-    clock: Literal["lockstep", "realtime"] = "lockstep"
-    pushes: list[PushItem] = Field(default_factory=list, max_length=64)
-    control_hz: int = Field(CONTROL_HZ, ge=1, le=PHYSICS_HZ)
-    strategies: str = "ankle+hip+step"
-
-    @field_validator("control_hz")
-    @classmethod
-    def _divides_physics(cls, v: int) -> int:
-        if PHYSICS_HZ % v:
-            raise ValueError(f"must divide the physics rate {PHYSICS_HZ} Hz")
-        return v
-
-    def episode_dict(self) -> dict:
-        """The ``EpisodeConfig.to_dict()`` shape (without ``clock``)."""
-        d = self.model_dump(exclude={"clock"})
-        d["pushes"] = [p.model_dump(exclude_none=True) for p in self.pushes]
-        return d
-
-
-class PushRequest(_Req):
-    """``control/push``: push the running episode now (or at ``time_s`` of sim time)."""
-
-    level: Literal[PUSH_LEVEL_NAMES]  # type: ignore[valid-type]
-    angle_deg: float = Field(0.0, ge=-360.0, le=360.0, allow_inf_nan=False)
-    time_s: float | None = Field(None, ge=0.0, allow_inf_nan=False)
-
-
-class EmptyRequest(_Req):
-    """``control/stop`` and ``control/reset`` take no fields."""
-
-
-REQUESTS: dict[str, type[_Req]] = {
-    "start": StartRequest, "push": PushRequest, "stop": EmptyRequest, "reset": EmptyRequest,
-}
-
-
-def parse_request(verb: str, payload: Any) -> _Req:
-    """Validate a control request; raise ``RequestError`` with a precise reason."""
-    model = REQUESTS.get(verb)
-    if model is None:
-        raise RequestError(f"unknown verb {verb!r}; one of {sorted(REQUESTS)}")
-    raw = _as_bytes(payload)
-    if not raw.strip():
-        obj: Any = {}
-    else:
-        try:
-            obj = loads(raw)
-        except DecodeError as exc:
-            raise RequestError(f"{verb}: request is not JSON ({exc.detail})") from None
-    if not isinstance(obj, dict):
-        raise RequestError(f"{verb}: request must be a JSON object, got {type(obj).__name__}")
-    obj.pop("schema", None)  # clients may stamp requests; the verb defines the shape
-    try:
-        return model.model_validate(obj)
-    except ValidationError as exc:
-        reasons = "; ".join(
-            f"{'.'.join(str(p) for p in e['loc']) or '(request)'}: {e['msg']}" for e in exc.errors()
-        )
-        raise RequestError(f"{verb}: {reasons}") from None
-
-
-def reply(verb: str, robot: str, **body: Any) -> bytes:
-    """A successful control reply: ``{"schema": "pushlab.reply/1", "robot", "verb", "ok": true, ...}``."""
-    return encode("reply", {"verb": verb, "ok": True, **body}, robot)
-
-
-def error_body(verb: str, robot: str, reason: str) -> bytes:
-    """What ``reply_err`` carries: ``{"schema": "pushlab.reply/1", "ok": false, "error": reason}``."""
-    return encode("reply", {"verb": verb, "ok": False, "error": reason}, robot)

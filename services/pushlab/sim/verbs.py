@@ -1,0 +1,121 @@
+"""The sim worker's control verbs (``pushlab/<robot>/control/<verb>``) and its model queryable.
+
+Requests are parsed and validated by ``pushlab.transport.requests`` (pushes by ``PushSpec``,
+episodes by ``EpisodeConfig``); this module turns an accepted request into a change of the
+worker (:class:`~pushlab.sim.service.SimService`) and a reply body.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import TYPE_CHECKING
+
+import zenoh
+
+from pushlab.episode.runner import EpisodeSim
+from pushlab.robot import JOINT_NAMES, model_xml_path
+from pushlab.sim.publish import JSON
+from pushlab.sim.run import EpisodeRun
+from pushlab.transport import keys
+from pushlab.transport.messages import encode
+from pushlab.transport.requests import (
+    EmptyRequest,
+    PushRequest,
+    RequestError,
+    StartRequest,
+    error_body,
+    parse_request,
+    reply,
+)
+
+if TYPE_CHECKING:
+    from pushlab.sim.service import SimService
+
+log = logging.getLogger("pushlab.sim")
+IDLE = "idle"  # status.state between episodes, before the first one ends (then "finished")
+
+
+def model_body() -> dict:
+    """The ``model`` reply: the robot's MJCF and joint names."""
+    with open(model_xml_path()) as f:
+        xml = f.read()
+    return {"format": "mjcf", "joint_names": list(JOINT_NAMES), "xml": xml}
+
+
+class ControlVerbs:
+    """Serves the queries of one sim worker."""
+
+    def __init__(self, svc: SimService):
+        self.svc = svc
+
+    def on_query(self, query: zenoh.Query) -> None:
+        svc = self.svc
+        key = str(query.key_expr)
+        try:
+            _, rest = keys.parse_robot_key(key)
+        except ValueError:
+            rest = ""
+        if rest == keys.MODEL:
+            query.reply(key, encode("model", model_body(), svc.robot), encoding=JSON)
+            return
+        verb = rest.split("/", 1)[1] if rest.startswith(keys.CONTROL + "/") else rest
+        try:
+            req = parse_request(verb, query.payload)
+        except RequestError as exc:
+            svc.drops.add(key, "bad_request")
+            query.reply_err(error_body(verb, svc.robot, str(exc)), encoding=JSON)
+            return
+        try:
+            body = getattr(self, verb)(req)
+        except RequestError as exc:
+            query.reply_err(error_body(verb, svc.robot, str(exc)), encoding=JSON)
+            return
+        query.reply(key, reply(verb, svc.robot, **body), encoding=JSON)
+
+    def start(self, req: StartRequest) -> dict:
+        svc = self.svc
+        r = svc.active_run
+        if r is not None:
+            raise RequestError(f"start: episode {r.id} is running; send stop or reset first")
+        try:
+            cfg = req.episode_config()
+            plant = EpisodeSim(cfg)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise RequestError(f"start: {exc}") from None
+        r = EpisodeRun(svc.robot, cfg.to_dict(), req.clock, plant)
+        svc.active_run = r
+        svc.episodes += 1
+        log.info("sim %s: episode %s started (%s, %s)", svc.robot, r.id, req.clock, r.config)
+        svc.publish_status()
+        return {"episode": r.id, "clock": r.clock, "config": r.config}
+
+    def push(self, req: PushRequest) -> dict:
+        r = self.svc.active_run
+        if r is None:
+            raise RequestError("push: no episode is running")
+        now = r.state.t
+        t = now if req.time_s is None else req.time_s
+        if t < now:
+            raise RequestError(f"push: time_s {t} is in the past (sim time {now})")
+        try:
+            spec = req.spec(t)
+            r.plant.world.schedule_push(spec)
+        except ValueError as exc:
+            raise RequestError(f"push: {exc}") from None
+        return {"episode": r.id, "push": spec.to_dict()}
+
+    def stop(self, req: EmptyRequest) -> dict:  # noqa: ARG002
+        r = self.svc.active_run
+        if r is None:
+            return {"stopped": False}
+        summary = self.svc.finish(r, "stopped")
+        return {"stopped": True, "episode": r.id, "summary": summary}
+
+    def reset(self, req: EmptyRequest) -> dict:  # noqa: ARG002
+        svc = self.svc
+        r = svc.active_run
+        svc.active_run = None
+        svc.idle_state = IDLE
+        svc.last_run_status = None
+        svc.publish_status()
+        return {"reset": True, "episode": None if r is None else r.id}
