@@ -38,3 +38,13 @@ def test_regions_of_the_paper_fig1():
     assert classify_region((0.0, 0.0), [left, right], safe_double) == "cog_path"
     assert classify_region((0.08, 0.0), [left, right], safe_double) == "double_support_safe"
     assert classify_region(None, [], None) == "outside"
+
+
+def test_regions_are_the_vocabulary_members_in_fig1_order():
+    from pushlab.vocabulary import Region
+
+    left = ((0.0, 0.09), 0.0)
+    safe_single = support_polygon([left], HL, HW, 0.01)
+    region = classify_region((0.0, 0.09), [left], safe_single)
+    assert isinstance(region, Region) and region is Region.SINGLE_SUPPORT_SAFE
+    assert list(Region) == ["single_support_safe", "double_support_safe", "cog_path", "outside"]  # label tie order
