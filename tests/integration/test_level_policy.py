@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from pushlab.analysis.level_policy import push_level_policy
 from pushlab.analysis.model import Model
 from pushlab.analysis.model_store import ModelStore
-from pushlab.analysis.level_policy import push_level_policy
 from pushlab.config import PUSH_LEVEL_NAMES
 from pushlab.episode.runner import Episode, EpisodeConfig
 from pushlab.world.pushes import PushSpec
