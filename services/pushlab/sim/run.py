@@ -114,6 +114,13 @@ class EpisodeRun:
         self.consecutive_misses = 0
         return cmd
 
+    def record_rtt(self, now: float, ctrl_us: float | None) -> None:
+        """The round trip of the state last sent, and without the controller's own time."""
+        rtt = now - self.sent_at
+        self.rtt_s.append(rtt)
+        if ctrl_us is not None:
+            self.transport_s.append(rtt - 1e-6 * ctrl_us)
+
     def miss(self) -> JointCommand:
         """Realtime deadline missed: hold the previous command (or the safe posture)."""
         self.deadline_misses += 1

@@ -52,7 +52,6 @@ class SimService:
         self.drops = DropCounter()
         self.verbs = ControlVerbs(self)
         self.active_run: EpisodeRun | None = None  # the episode being run, if any
-        self.last_summary: dict | None = None
         self.episodes = 0
         self.controllers = ControllerPresence(self.robot)
         self.stopping = False
@@ -186,7 +185,7 @@ class SimService:
                     return None
                 cmd = self._pump(min(tm.resend_s, give_up - now), want=r)
                 if cmd is not None:
-                    self._record_rtt(r)
+                    r.record_rtt(time.perf_counter(), self._ctrl_us)
                     if r.clock == Clock.REALTIME:
                         r.next_tick = time.perf_counter()
                     return r.adopt(cmd)
@@ -199,14 +198,8 @@ class SimService:
         cmd = self._pump(deadline - time.perf_counter(), want=r)
         if cmd is None:
             return None
-        self._record_rtt(r)
+        r.record_rtt(time.perf_counter(), self._ctrl_us)
         return r.adopt(cmd)
-
-    def _record_rtt(self, r: EpisodeRun) -> None:
-        rtt = time.perf_counter() - r.sent_at
-        r.rtt_s.append(rtt)
-        if self._ctrl_us is not None:
-            r.transport_s.append(rtt - 1e-6 * self._ctrl_us)
 
     def _apply(self, r: EpisodeRun, cmd: JointCommand) -> None:
         self.pub.strategy_change(r, cmd)
@@ -273,7 +266,6 @@ class SimService:
             self.pub.telemetry(r)  # the final state, which no controller needs
         summary = r.plant.summary({**r.transport_summary(), "end_reason": reason})
         self.pub.summary(summary)
-        self.last_summary = summary
         self.last_run_status = r.status()
         self.active_run = None
         self.idle_state = FINISHED
@@ -282,8 +274,7 @@ class SimService:
         return summary
 
     def _maybe_status(self) -> None:
-        now = time.perf_counter()
-        if now - self._last_status >= 1.0 / keys.STATUS_HZ:
+        if time.perf_counter() - self._last_status >= 1.0 / keys.STATUS_HZ:
             self.publish_status()
 
     def publish_status(self, state: str | None = None) -> None:
