@@ -203,7 +203,7 @@ def test_start_request_defaults_and_episode_dict():
     ],
 )
 def test_bad_requests_get_precise_reasons(verb, payload, words):
-    with pytest.raises(rq.RequestError) as exc:
+    with pytest.raises(rq.ControlRequestError) as exc:
         rq.parse_request(verb, payload)
     for w in words:
         assert w in str(exc.value)
@@ -244,12 +244,12 @@ def test_request_rules_are_the_domain_validators():
     for bad in ({"speed": 0.7}, {"strategies": "hip"}, {"control_hz": 300}, {"gait": "moonwalk"}):
         with pytest.raises(ValueError) as local:
             EpisodeConfig(**{"gait": "normal", **bad})
-        with pytest.raises(rq.RequestError) as remote:
+        with pytest.raises(rq.ControlRequestError) as remote:
             rq.parse_request("start", json.dumps({"gait": "normal", **bad}))
         assert str(local.value) in str(remote.value)
     with pytest.raises(ValueError) as local:
         PushSpec("impulse", 1.0, impulse_ns=600.0).validate()
-    with pytest.raises(rq.RequestError) as remote:
+    with pytest.raises(rq.ControlRequestError) as remote:
         rq.parse_request("push", b'{"impulse_ns": 600}')
     assert str(local.value) in str(remote.value)
     assert rq.parse_request("start", b'{"gait": "normal", "speed": 0.0}').speed == 0.0

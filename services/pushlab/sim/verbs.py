@@ -19,9 +19,9 @@ from pushlab.sim.run import EpisodeRun
 from pushlab.transport import keys
 from pushlab.transport.messages import encode
 from pushlab.transport.requests import (
+    ControlRequestError,
     EmptyRequest,
     PushRequest,
-    RequestError,
     StartRequest,
     error_body,
     parse_request,
@@ -61,13 +61,13 @@ class ControlVerbs:
         verb = rest.split("/", 1)[1] if rest.startswith(keys.CONTROL + "/") else rest
         try:
             req = parse_request(verb, query.payload)
-        except RequestError as exc:
+        except ControlRequestError as exc:
             svc.drops.add(key, "bad_request")
             query.reply_err(error_body(verb, svc.robot, str(exc)), encoding=JSON)
             return
         try:
             body = getattr(self, verb)(req)
-        except RequestError as exc:
+        except ControlRequestError as exc:
             query.reply_err(error_body(verb, svc.robot, str(exc)), encoding=JSON)
             return
         query.reply(key, reply(verb, svc.robot, **body), encoding=JSON)
@@ -76,12 +76,12 @@ class ControlVerbs:
         svc = self.svc
         r = svc.active_run
         if r is not None:
-            raise RequestError(f"start: episode {r.id} is running; send stop or reset first")
+            raise ControlRequestError(f"start: episode {r.id} is running; send stop or reset first")
         try:
             cfg = req.episode_config()
             plant = EpisodeSim(cfg)
         except (ValueError, TypeError, KeyError) as exc:
-            raise RequestError(f"start: {exc}") from None
+            raise ControlRequestError(f"start: {exc}") from None
         r = EpisodeRun(svc.robot, cfg.to_dict(), req.clock, plant)
         svc.active_run = r
         svc.episodes += 1
@@ -92,16 +92,16 @@ class ControlVerbs:
     def push(self, req: PushRequest) -> dict:
         r = self.svc.active_run
         if r is None:
-            raise RequestError("push: no episode is running")
+            raise ControlRequestError("push: no episode is running")
         now = r.state.t
         t = now if req.time_s is None else req.time_s
         if t < now:
-            raise RequestError(f"push: time_s {t} is in the past (sim time {now})")
+            raise ControlRequestError(f"push: time_s {t} is in the past (sim time {now})")
         try:
             spec = req.spec(t)
             r.plant.world.schedule_push(spec)
         except ValueError as exc:
-            raise RequestError(f"push: {exc}") from None
+            raise ControlRequestError(f"push: {exc}") from None
         return {"episode": r.id, "push": spec.to_dict()}
 
     def stop(self, req: EmptyRequest) -> dict:  # noqa: ARG002

@@ -23,7 +23,7 @@ MAX_PUSHES = 64
 MAX_SEED = 2**32 - 1
 
 
-class RequestError(ValueError):
+class ControlRequestError(ValueError):
     """A control request that cannot be served; the message is what ``reply_err`` carries."""
 
 
@@ -119,10 +119,10 @@ def _reasons(exc: ValidationError) -> str:
 
 
 def parse_request(verb: str, payload: Any) -> _Req:
-    """Validate a control request; raise ``RequestError`` with a precise reason."""
+    """Validate a control request; raise ``ControlRequestError`` with a precise reason."""
     model = REQUESTS.get(verb)
     if model is None:
-        raise RequestError(f"unknown verb {verb!r}; one of {sorted(REQUESTS)}")
+        raise ControlRequestError(f"unknown verb {verb!r}; one of {sorted(REQUESTS)}")
     raw = as_bytes(payload)
     if not raw.strip():
         obj: Any = {}
@@ -130,14 +130,14 @@ def parse_request(verb: str, payload: Any) -> _Req:
         try:
             obj = loads(raw)
         except DecodeError as exc:
-            raise RequestError(f"{verb}: request is not JSON ({exc.detail})") from None
+            raise ControlRequestError(f"{verb}: request is not JSON ({exc.detail})") from None
     if not isinstance(obj, dict):
-        raise RequestError(f"{verb}: request must be a JSON object, got {type(obj).__name__}")
+        raise ControlRequestError(f"{verb}: request must be a JSON object, got {type(obj).__name__}")
     obj.pop("schema", None)  # clients may stamp requests; the verb defines the shape
     try:
         return model.model_validate(obj)
     except ValidationError as exc:
-        raise RequestError(f"{verb}: {_reasons(exc)}") from None
+        raise ControlRequestError(f"{verb}: {_reasons(exc)}") from None
 
 
 def reply(verb: str, robot: str, **body: Any) -> bytes:
