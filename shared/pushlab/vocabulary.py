@@ -61,7 +61,7 @@ class Region(StrEnum):
 
 
 class PushLevel(StrEnum):
-    """The paper's four ball pushes (speeds in ``pushlab.config.BALL_LEVELS``)."""
+    """The paper's four ball pushes (ball speeds in ``pushlab.config.PUSH_LEVELS``)."""
 
     LOW = "low"
     MEDIUM = "medium"

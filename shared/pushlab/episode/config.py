@@ -34,7 +34,7 @@ class EpisodeConfig:
         """Raise ``ValueError`` with the reason unless this is an episode the lab can run."""
         if self.gait not in GAITS:
             raise ValueError(f"unknown gait {self.gait!r}; one of {sorted(GAITS)}")
-        if not (isinstance(self.steps, int) and 0 <= self.steps <= MAX_STEPS):
+        if isinstance(self.steps, bool) or not (isinstance(self.steps, int) and 0 <= self.steps <= MAX_STEPS):
             raise ValueError(f"steps must be an integer in [0, {MAX_STEPS}]")
         if self.speed is not None and not (math.isfinite(self.speed) and 0.0 <= self.speed <= MAX_SPEED_MPS):
             raise ValueError(f"speed must be in [0, {MAX_SPEED_MPS}] m/s")

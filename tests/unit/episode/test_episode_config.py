@@ -26,6 +26,7 @@ def test_defaults_are_valid_and_the_speed_defaults_to_the_gaits():
         ({"steps": -1}, "steps"),
         ({"steps": 2.5}, "steps"),
         ({"steps": 1001}, "steps"),
+        ({"steps": True}, "steps"),
         ({"speed": MAX_SPEED_MPS + 0.01}, "speed"),
         ({"speed": float("nan")}, "speed"),
         ({"control_hz": 300}, "control_hz"),
