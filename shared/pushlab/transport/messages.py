@@ -259,11 +259,9 @@ class BodiesMsg:
 
 
 @dataclass
-class PushMsg:
-    """``pushlab/<robot>/push``: a delivered push (``PushRecord``), once its effect is measured."""
+class DeliveredPush:
+    """The fields of a delivered push (``pushlab.world.pushes.PushRecord``)."""
 
-    episode: str
-    seq: int
     level: PushLevelName
     time_s: float
     angle_deg: float
@@ -274,6 +272,14 @@ class PushMsg:
     delta_v_mps: float
     com_vel_before: list[float]
     com_vel_after: list[float]
+
+
+@dataclass
+class PushMsg(DeliveredPush):
+    """``pushlab/<robot>/push``: a delivered push, once its effect is measured."""
+
+    episode: str
+    seq: int
     robot: str | None = None
 
 
@@ -300,19 +306,9 @@ class EndReason(StrEnum):
 
 
 @dataclass
-class PushOutcome:
+class PushOutcome(DeliveredPush):
     """One push of an episode summary: the delivered push and what the controller did about it."""
 
-    level: PushLevelName
-    time_s: float
-    angle_deg: float
-    mode: PushMode
-    ball_speed_mps: float
-    impulse_ns: float
-    impulse_vec: list[float]
-    delta_v_mps: float
-    com_vel_before: list[float]
-    com_vel_after: list[float]
     strategy: Strategy
     steps_taken: int
     recovered: bool
