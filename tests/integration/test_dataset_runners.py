@@ -9,10 +9,12 @@ import subprocess
 import sys
 
 import numpy as np
+import pandas
+import pyarrow.dataset
 import pytest
 
 from pushlab.analysis.dataset.generate import generate
-from pushlab.analysis.dataset.store import read_manifest, read_rows
+from pushlab.analysis.dataset.store import MANIFEST, read_manifest, read_rows
 from pushlab.analysis.features import SENSED_FLOAT_COLUMNS
 from pushlab.vocabulary import Region
 
@@ -48,6 +50,11 @@ def test_pool_resume_and_dask_agree(tmp_path):
         m = generate("push", tmp_path / "dask", N, seed=5, dask_scheduler=addr, progress=False)
     assert m["runner"].startswith("dask:") and m["rows"] == N
     a, b = read_rows(local), read_rows(tmp_path / "dask")
+    # the folder opens as it is in any Parquet reader: the manifest's leading "_" makes readers skip it
+    assert (local / MANIFEST).is_file()
+    frame = pandas.read_parquet(local)
+    assert sorted(frame["trial"]) == sorted(r["trial"] for r in a) and len(frame) == N
+    assert pyarrow.dataset.dataset(local).count_rows() == N
     if read_manifest(local)["core_sha256"] != read_manifest(tmp_path / "dask")["core_sha256"]:
         pytest.skip("the simulator source changed while this test ran")
     _same_rows(a, b)

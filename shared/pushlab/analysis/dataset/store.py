@@ -27,7 +27,10 @@ from pushlab.analysis.dataset.schema import (
 )
 from pushlab.robot import CLASSIFIED_JOINTS
 
-MANIFEST = "manifest.json"
+#: The manifest's name starts with "_", so Parquet readers (pyarrow.dataset, pandas, polars, duckdb) skip
+#: it and a dataset folder opens as it is; folders written before read their old "manifest.json".
+MANIFEST = "_manifest.json"
+LEGACY_MANIFEST = "manifest.json"
 TRIALS_DIR = "trials"
 
 _SCALARS: dict[str, pa.DataType] = {
@@ -105,8 +108,11 @@ def done_trials(root: Path) -> set[int]:
 
 
 def read_manifest(root: Path) -> dict[str, Any] | None:
-    p = Path(root) / MANIFEST
-    return json.loads(p.read_text()) if p.exists() else None
+    for name in (MANIFEST, LEGACY_MANIFEST):
+        p = Path(root) / name
+        if p.exists():
+            return json.loads(p.read_text())
+    return None
 
 
 def write_manifest(root: Path, manifest: dict[str, Any]) -> None:
