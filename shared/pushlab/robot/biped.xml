@@ -136,5 +136,10 @@
   <sensor>
     <accelerometer name="pelvis_accel" site="imu"/>
     <gyro name="pelvis_gyro" site="imu"/>
+    <!-- 6-axis force/torque sensors at the ankle point, between the ankle link and the foot (foot frame). -->
+    <force name="left_ankle_force" site="left_ankle"/>
+    <torque name="left_ankle_torque" site="left_ankle"/>
+    <force name="right_ankle_force" site="right_ankle"/>
+    <torque name="right_ankle_torque" site="right_ankle"/>
   </sensor>
 </mujoco>
