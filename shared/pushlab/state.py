@@ -1,4 +1,4 @@
-"""The two messages of the control loop: what the plant senses and what the controller commands.
+"""The two messages of the control loop: what the robot's sensors read and what the controller commands.
 
 Both are plain dataclasses of floats, ints, strings and lists so that ``from_dict(to_dict(x))``
 is exact (JSON keeps every float64 bit): a controller fed over Zenoh sees exactly what it sees
@@ -19,38 +19,36 @@ def _floats(x) -> list[float]:
 
 
 @dataclass
-class RobotState:
-    """What the sim worker senses at one control tick (published on ``pushlab/<robot>/state``)."""
+class SensorReadings:
+    """What the robot's own sensors report at one control tick: the controller's only input
+    (published on ``pushlab/<robot>/state``). Simulator ground truth is not here: it is the
+    plant's ``pushlab.world.truth.GroundTruth``, which the controller cannot import.
+
+    The IMU samples at the physics rate, so a tick carries every sample since the previous one
+    (oldest first); encoders and the ankle force/torque sensors give their latest reading. Each
+    channel arrives with its own latency (``pushlab.world.sensors``).
+    """
 
     seq: int
-    t: float  # sim time, s
-    q: list[float]  # joint angles, rad, JOINT_NAMES order
-    qd: list[float]  # joint velocities, rad/s
-    base_pos: list[float]  # trunk position, world, m
-    base_quat: list[float]  # trunk orientation (w, x, y, z)
-    base_linvel: list[float]  # trunk linear velocity, world, m/s
-    base_angvel: list[float]  # trunk angular velocity, world, rad/s
-    accel: list[float]  # pelvis accelerometer, sensor frame, m/s^2
-    gyro: list[float]  # pelvis gyro, sensor frame, rad/s
-    com: list[float]  # robot centre of mass, world, m
-    com_vel: list[float]  # m/s
-    foot_force: list[float]  # normal contact force [left, right], N
-    foot_pos: list[list[float]]  # sole centres [left, right], world, m
-    foot_yaw: list[float]  # [left, right], rad
-    zmp: list[float] | None  # measured centre of pressure (x, y), None without contact
-    foot_cop: list[list[float] | None]  # centre of pressure of each sole [left, right], None if unloaded
+    t: float  # sim time of the tick, s (the readings are older by their latency)
+    q: list[float]  # joint encoders, rad, JOINT_NAMES order
+    qd: list[float]  # joint velocities from the drives (differentiated, filtered encoders), rad/s
+    accel: list[list[float]]  # pelvis accelerometer samples (specific force), IMU frame, m/s^2
+    gyro: list[list[float]]  # pelvis gyro samples, IMU frame, rad/s
+    ankle_force: list[list[float]]  # [left, right] force the ankle exerts on the foot, foot frame, N
+    ankle_torque: list[list[float]]  # [left, right] torque about the ankle point, foot frame, N m
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> RobotState:
+    def from_dict(cls, d: dict) -> SensorReadings:
         return _from_dict(cls, d)
 
 
 @dataclass
 class JointCommand:
-    """The controller's answer to the state with the same ``seq`` (``pushlab/<robot>/command``).
+    """The controller's answer to the readings with the same ``seq`` (``pushlab/<robot>/command``).
 
     The sim worker's joint servos apply ``kp (q_des - q) + kd (qd_des - qd) + tau_ff`` at the
     physics rate, clamped to each joint's torque limit.
@@ -69,6 +67,14 @@ class JointCommand:
     steps_completed: int = 0
     recovery_steps: int = 0  # capture steps inserted so far
     done: bool = False  # the walk plan is finished and the robot stands
+    # the controller's state estimate for this tick (telemetry: the sim scores it against truth)
+    est_base_pos: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    est_base_quat: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
+    est_base_linvel: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    est_com: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    est_com_vel: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    est_zmp: list[float] | None = None  # centre of pressure from the ankle F/T sensors
+    est_foot_force: list[float] = field(default_factory=lambda: [0.0, 0.0])  # normal force [left, right], N
 
     def to_dict(self) -> dict:
         return asdict(self)

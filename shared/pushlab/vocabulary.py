@@ -1,5 +1,5 @@
 """The words of pushlab, each written once: strategies, strategy sets, support phases, the
-paper's Fig. 1 regions, push levels and modes, episode clocks.
+paper's Fig. 1 regions, push levels and modes, sensor profiles, episode clocks.
 
 They are ``StrEnum``s, so a member is its string (``Strategy.HIP == "hip"``) in JSON, Parquet
 columns, Zenoh payloads and CLI choices; code names the member, never the literal.
@@ -52,7 +52,7 @@ class Support(StrEnum):
 
 
 class Region(StrEnum):
-    """Where the measured ZMP lies (the paper's Fig. 1; ``pushlab.world.support``)."""
+    """Where the measured ZMP lies (the paper's Fig. 1; ``pushlab.support``)."""
 
     SINGLE_SUPPORT_SAFE = "single_support_safe"  # dark grey
     DOUBLE_SUPPORT_SAFE = "double_support_safe"  # light grey
@@ -76,6 +76,13 @@ class PushMode(StrEnum):
     IMPULSE = "impulse"
 
 
+class SensorProfile(StrEnum):
+    """How the robot's sensors read the plant (figures in ``pushlab.world.sensors``)."""
+
+    IDEAL = "ideal"  # exact readings, no latency: for regression and comparison
+    REALISTIC = "realistic"  # datasheet noise, bias, quantisation and latency: the default
+
+
 class Clock(StrEnum):
     """How the sim worker paces an episode over Zenoh."""
 
@@ -83,4 +90,7 @@ class Clock(StrEnum):
     REALTIME = "realtime"  # wall-clock ticks; a late command is a deadline miss
 
 
-__all__ = ["RECOVERY_STRATEGIES", "Clock", "PushLevel", "PushMode", "Region", "Strategy", "StrategySet", "Support"]
+__all__ = [
+    "RECOVERY_STRATEGIES", "Clock", "PushLevel", "PushMode", "Region", "SensorProfile", "Strategy", "StrategySet",
+    "Support",
+]

@@ -1,8 +1,11 @@
 """The walking controller: ``WalkingController.step(state) -> JointCommand``, once per control tick.
 
 Plain synchronous code: the in-process episode, the controller service and the dataset sweeps
-all call it, so they agree bit for bit. A tick, in order:
+all call it, so they agree bit for bit. Its input is ``SensorReadings`` and nothing else: the
+state estimator (``control.estimation``) turns them into the ``Estimate`` the tick works on.
+A tick, in order:
 
+0. estimation: orientation, base velocity, contacts, COM, centres of pressure from the sensors;
 1. the plan follows the feet: a swing that met the floor early lands, completed phases advance;
 2. the recovery supervisor sees the capture-point error and the pelvis acceleration and may ask
    for a hip action or a capture step (``control.recovery``);
@@ -20,6 +23,7 @@ import numpy as np
 
 from pushlab import robot
 from pushlab.config import CONTACT_FRACTION, CONTROL_HZ, GAITS, GRAVITY, SAFE_MARGIN_M, Gait
+from pushlab.control.estimation.estimator import Estimate, StateEstimator
 from pushlab.control.footsteps import other, swing_sole
 from pushlab.control.frames import horizontal_accel, trunk_roll_pitch
 from pushlab.control.heading import HeadingControl
@@ -57,9 +61,9 @@ from pushlab.control.tuning import (
     STEP_STANCE_ANKLE_KP,
     TOUCHDOWN_FRACTION,
 )
-from pushlab.state import JointCommand, RobotState
+from pushlab.state import JointCommand, SensorReadings
+from pushlab.support import ray_exit_distance, support_polygon
 from pushlab.vocabulary import Strategy, StrategySet, Support
-from pushlab.world.support import ray_exit_distance, support_polygon
 
 
 @dataclass
@@ -115,7 +119,8 @@ class WalkingController:
         self.hip = HipStrategy()
         self.heading = HeadingControl(self.opt.gains.heading, self.dt)
         self._touchdown_n = TOUCHDOWN_FRACTION * self.geo.mass * GRAVITY  # a sole carrying this has landed
-        self._state: RobotState | None = None
+        self._state: Estimate | None = None
+        self.estimator = StateEstimator(self.dt)
 
     @property
     def feet(self) -> dict[str, np.ndarray]:
@@ -137,9 +142,9 @@ class WalkingController:
         return InitialPose(list(map(float, self.base0)), [1.0, 0.0, 0.0, 0.0], list(map(float, self.q0)))
 
     # -- the control tick ----------------------------------------------------------------------
-    def step(self, state: RobotState) -> JointCommand:
+    def step(self, readings: SensorReadings) -> JointCommand:
         t = self.k * self.dt
-        self._state = state
+        self._state = state = self.estimator.update(readings)
         self.supervisor.begin_tick(t)
         self._early_touchdown(t, state)
         self._advance_phase(t, state)
@@ -169,10 +174,11 @@ class WalkingController:
         self.done = t >= self.plan.end_time
         self.supervisor.end_tick(hip_active, self.pattern.phase.recovery)
         return JointCommand(
-            seq=state.seq, q_des=q_des.tolist(), qd_des=qd_des.tolist(), kp=kp.tolist(), kd=kd.tolist(),
+            seq=readings.seq, q_des=q_des.tolist(), qd_des=qd_des.tolist(), kp=kp.tolist(), kd=kd.tolist(),
             tau_ff=tau_ff.tolist(), strategy=self.supervisor.strategy, zmp_ref=[float(v) for v in ref_now],
             com_ref=[float(com_ref_xy[0]), float(com_ref_xy[1]), self.z_c], support=targets.support,
             steps_completed=self.steps_completed, recovery_steps=self.recovery_steps, done=self.done,
+            **_estimate_report(state),
         )
 
     def _pattern_targets(self, t: float, ref_now: np.ndarray, com_ref_xy: np.ndarray) -> _Targets:
@@ -184,7 +190,7 @@ class WalkingController:
             hor, soles[other(ph.stance)] = swing_sole(ph, t + self.dt, swing_lift(ph, self.gait))
         return _Targets(support, ref_now, com_ref_xy, soles, hor)
 
-    def _stabilize(self, state: RobotState, targets: _Targets, share_left: float) -> StabilizerOutput:
+    def _stabilize(self, state: Estimate, targets: _Targets, share_left: float) -> StabilizerOutput:
         """Stabiliser feedback; while recovering in double support each sole's CoP goes to its centre
         and the weight follows the plan faster (a capture step lands on a stiff leg)."""
         support, recovering = targets.support, self.supervisor.recovering
@@ -209,7 +215,7 @@ class WalkingController:
         self._com_cmd_prev = com_ref_xy.copy()
         return base
 
-    def _attitude(self, state: RobotState, targets: _Targets, fb: StabilizerOutput, hip_active: bool,
+    def _attitude(self, state: Estimate, targets: _Targets, fb: StabilizerOutput, hip_active: bool,
                   q_des: np.ndarray) -> None:
         """Ankle offsets of the stabiliser; trunk roll and pitch (unless the hip acts) and heading."""
         roll, pitch = trunk_roll_pitch(state.base_quat)
@@ -224,7 +230,7 @@ class WalkingController:
         self.heading.apply(state.base_quat, targets.support, targets.swing_progress, q_des)
 
     # -- the plan follows the feet ---------------------------------------------------------------
-    def _advance_phase(self, t: float, state: RobotState) -> None:
+    def _advance_phase(self, t: float, state: Estimate) -> None:
         i = self.plan.phase_at(t)
         while self.pattern.phase_index < i:  # footsteps completed since the last tick
             prev = self.pattern.phase
@@ -241,13 +247,13 @@ class WalkingController:
                         self._com_cmd_prev += delta
             self.pattern.phase_index += 1
 
-    def _anchor_feet(self, state: RobotState) -> None:
+    def _anchor_feet(self, state: Estimate) -> None:
         """Re-plan from where the loaded soles are (a push can slide the stance sole)."""
         for i, leg in enumerate(robot.LEGS):
             if state.foot_force[i] > self._touchdown_n:
                 self.feet[leg][:2] = state.foot_pos[i][:2]
 
-    def _replan(self, swing_phase, state: RobotState) -> None:
+    def _replan(self, swing_phase, state: Estimate) -> None:
         steps_left = max(0, self.steps_planned - self.steps_completed - 1)
         i = self.pattern.phase_index
         self.pattern.replace_plan(replan(self.plan, i, swing_phase, self.gait, self.speed, steps_left), i)
@@ -255,7 +261,7 @@ class WalkingController:
         # the pattern restarts from the measured COM state (the ankle strategy's first move)
         self.pattern.preview.reset(np.asarray(state.com[:2]), np.asarray(state.com_vel[:2]), zmp)
 
-    def _early_touchdown(self, t: float, state: RobotState) -> None:
+    def _early_touchdown(self, t: float, state: Estimate) -> None:
         """A swing that meets the floor early lands there and then: a capture step always, a planned
         step while recovering with the step strategy allowed (that re-plans the footsteps)."""
         ph = self.pattern.phase
@@ -273,7 +279,7 @@ class WalkingController:
         self._soft_ankle_until = min(self._soft_ankle_until, t)
 
     # -- recovery --------------------------------------------------------------------------------
-    def _recovery_tick(self, t: float, state: RobotState, com: np.ndarray) -> None:
+    def _recovery_tick(self, t: float, state: Estimate, com: np.ndarray) -> None:
         pattern = self.pattern.preview.state  # the pattern at time t
         xi_ref = pattern[:, 0] + pattern[:, 1] / self.omega
         com_vel = np.asarray(state.com_vel[:2])
@@ -289,7 +295,7 @@ class WalkingController:
     def _start_hip(self, t: float, plan: HipPlan) -> None:
         self.hip.start(t, plan)
 
-    def _capture_step(self, t: float, state: RobotState, xi_err: np.ndarray) -> None:
+    def _capture_step(self, t: float, state: Estimate, xi_err: np.ndarray) -> None:
         self._anchor_feet(state)
         swing_phase = capture_swing(self.plan, self.pattern.phase_index, t, self.feet, self.gait, xi_err, self.omega)
         self._replan(swing_phase, state)
@@ -315,6 +321,19 @@ class WalkingController:
         limit = self.geo.torque_limits[robot.joint_index("left_hip_pitch")]
         loaded = sum(f > CONTACT_FRACTION * self.geo.mass * GRAVITY for f in self._state.foot_force)
         return HIP_TORQUE_USE * limit * max(1, loaded)
+
+
+def _floats(v) -> list[float]:
+    return [float(x) for x in v]
+
+
+def _estimate_report(e: Estimate) -> dict:
+    """The estimate's telemetry fields of ``JointCommand``."""
+    return {
+        "est_base_pos": _floats(e.base_pos), "est_base_quat": _floats(e.base_quat),
+        "est_base_linvel": _floats(e.base_linvel), "est_com": _floats(e.com), "est_com_vel": _floats(e.com_vel),
+        "est_zmp": None if e.zmp is None else _floats(e.zmp), "est_foot_force": _floats(e.foot_force),
+    }
 
 
 __all__ = ["InitialPose", "WalkingController", "WalkingOptions"]

@@ -6,7 +6,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 
 from pushlab.config import CONTROL_HZ, DEFAULT_GAIT, GAITS, PHYSICS_HZ
-from pushlab.vocabulary import StrategySet
+from pushlab.vocabulary import SensorProfile, StrategySet
 from pushlab.world.pushes import PushSpec
 
 #: Bounds of an episode (the controller's plan): steps, and walking speed in m/s.
@@ -16,7 +16,7 @@ MAX_SPEED_MPS = 0.6
 
 @dataclass
 class EpisodeConfig:
-    """One walk: gait, plan length, speed, seed, control rate, pushes and allowed strategies."""
+    """One walk: gait, plan length, speed, seed, control rate, pushes, allowed strategies, sensors."""
 
     gait: str = DEFAULT_GAIT
     steps: int = 10
@@ -25,6 +25,7 @@ class EpisodeConfig:
     control_hz: int = CONTROL_HZ
     pushes: list[PushSpec] = field(default_factory=list)
     strategies: str = StrategySet.ANKLE_HIP_STEP
+    sensors: str = SensorProfile.REALISTIC
 
     def __post_init__(self) -> None:
         self.pushes = [p if isinstance(p, PushSpec) else PushSpec(**p) for p in self.pushes]
@@ -42,6 +43,8 @@ class EpisodeConfig:
             raise ValueError(f"control_hz must divide {PHYSICS_HZ}")
         if self.strategies not in StrategySet.__members__.values():
             raise ValueError(f"unknown strategy set {self.strategies!r}; one of {[str(s) for s in StrategySet]}")
+        if self.sensors not in SensorProfile.__members__.values():
+            raise ValueError(f"unknown sensor profile {self.sensors!r}; one of {[str(s) for s in SensorProfile]}")
         for p in self.pushes:
             p.validate()
 

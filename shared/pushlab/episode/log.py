@@ -14,16 +14,18 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from pushlab.episode.config import EpisodeConfig
-from pushlab.state import JointCommand, RobotState
+from pushlab.state import JointCommand, SensorReadings
 from pushlab.vocabulary import RECOVERY_STRATEGIES, Strategy, StrategySet, Support
 from pushlab.world.measurement import ZmpMeasurement
+from pushlab.world.truth import GroundTruth
 
-#: The state fields the trajectory hash covers, in this order, as float64 bytes.
+#: The ground-truth fields the trajectory hash covers, in this order, as float64 bytes.
 HASHED_FIELDS: tuple[str, ...] = ("q", "qd", "base_pos", "base_quat", "com", "com_vel")
 #: The strategy column of the first row (no command yet).
 NO_STRATEGY = StrategySet.NONE
 _RANKED: frozenset[str] = frozenset({Strategy.WALK, *RECOVERY_STRATEGIES})
 _NAN2 = (math.nan, math.nan)
+_NAN3 = (math.nan, math.nan, math.nan)
 
 
 def _nan_if_none(x: float | None) -> float:
@@ -32,10 +34,14 @@ def _nan_if_none(x: float | None) -> float:
 
 @dataclass(frozen=True)
 class LogRow:
-    """One tick of the log: the sensed state, the command that produced it, the measurement.
+    """One tick of the log: the plant's ground truth, the sensors' readings, the command that
+    produced this state, the controller's estimate of it and the measurement.
 
-    NaN stands for "no value": the ZMP without contact, the margins without support, the ZMP
-    reference before the first command.
+    Columns without a prefix are ground truth (``q``, ``com``, ``zmp``, ...); ``enc_q`` and the
+    newest ``accel`` / ``gyro`` samples are what the sensors read; ``est_*`` is the estimate the
+    controller computed from this tick's readings (NaN on the last row, which no command answers).
+    NaN also stands for "no value": the ZMP without contact, the margins without support, the
+    ZMP reference before the first command.
     """
 
     t: float
@@ -49,6 +55,11 @@ class LogRow:
     gyro: list[float]
     foot_force: list[float]
     zmp: list[float]
+    enc_q: list[float]
+    est_com: list[float]
+    est_com_vel: list[float]
+    est_zmp: list[float]
+    est_foot_force: list[float]
     zmp_ref: list[float]
     capture_point: list[float]
     margin: float
@@ -61,7 +72,9 @@ class LogRow:
     cp_margin: float
 
     @classmethod
-    def of(cls, state: RobotState, cmd: JointCommand | None, meas: ZmpMeasurement) -> LogRow:
+    def of(cls, state: GroundTruth, readings: SensorReadings, cmd: JointCommand | None, meas: ZmpMeasurement,
+           answer: JointCommand | None = None) -> LogRow:
+        """``cmd`` produced this state; ``answer`` is the command computed from its readings."""
         return cls(
             t=state.t,
             q=state.q,
@@ -70,10 +83,15 @@ class LogRow:
             base_quat=state.base_quat,
             com=state.com,
             com_vel=state.com_vel,
-            accel=state.accel,
-            gyro=state.gyro,
+            accel=readings.accel[-1],
+            gyro=readings.gyro[-1],
             foot_force=state.foot_force,
             zmp=state.zmp if state.zmp is not None else list(_NAN2),
+            enc_q=readings.q,
+            est_com=answer.est_com if answer is not None else list(_NAN3),
+            est_com_vel=answer.est_com_vel if answer is not None else list(_NAN3),
+            est_zmp=answer.est_zmp if answer is not None and answer.est_zmp is not None else list(_NAN2),
+            est_foot_force=answer.est_foot_force if answer is not None else list(_NAN2),
             zmp_ref=cmd.zmp_ref if cmd is not None else list(_NAN2),
             capture_point=meas.capture_point,
             margin=_nan_if_none(meas.margin),
@@ -102,8 +120,10 @@ class EpisodeLogger:
         self._columns = list(self.rows.values())
         self._hash = hashlib.sha256()
 
-    def record(self, state: RobotState, cmd: JointCommand | None, meas: ZmpMeasurement) -> None:
-        for column, value in zip(self._columns, _values(LogRow.of(state, cmd, meas)), strict=True):
+    def record(self, state: GroundTruth, readings: SensorReadings, cmd: JointCommand | None, meas: ZmpMeasurement,
+               answer: JointCommand | None = None) -> None:
+        row = LogRow.of(state, readings, cmd, meas, answer)
+        for column, value in zip(self._columns, _values(row), strict=True):
             column.append(value)
         for k in HASHED_FIELDS:
             self._hash.update(np.asarray(getattr(state, k), dtype=np.float64).tobytes())
@@ -145,6 +165,7 @@ class EpisodeLogger:
             "seed": self.cfg.seed,
             "control_hz": self.cfg.control_hz,
             "strategies": self.cfg.strategies,
+            "sensors": self.cfg.sensors,
             "fell": bool(fell),
             "steps_completed": int(log["steps_completed"][-1]) if len(com) else 0,
             "sim_time_s": float(log["t"][-1]) if len(com) else 0.0,

@@ -17,11 +17,13 @@ import numpy as np
 
 from pushlab.control.controller import WalkingController, WalkingOptions
 from pushlab.episode.config import EpisodeConfig
+from pushlab.episode.estimation import EstimationScore
 from pushlab.episode.log import HASHED_FIELDS, EpisodeLogger
-from pushlab.state import JointCommand, RobotState
+from pushlab.state import JointCommand, SensorReadings
 from pushlab.world.measurement import ZmpMeasurement
 from pushlab.world.physics import World
 from pushlab.world.pushes import PushSpec
+from pushlab.world.truth import GroundTruth
 
 
 def make_controller(cfg: EpisodeConfig, push_level_policy=None) -> WalkingController:
@@ -38,10 +40,10 @@ def make_controller(cfg: EpisodeConfig, push_level_policy=None) -> WalkingContro
     )
 
 
-def make_world(cfg: EpisodeConfig, controller: WalkingController | None = None) -> tuple[World, RobotState]:
+def make_world(cfg: EpisodeConfig, controller: WalkingController | None = None) -> tuple[World, SensorReadings]:
     """The plant for an episode, reset to the controller's initial pose with the pushes scheduled."""
     controller = controller or make_controller(cfg)
-    world = World(control_hz=cfg.control_hz)
+    world = World(control_hz=cfg.control_hz, sensors=cfg.sensors)
     state = world.reset(controller.initial_pose(), seed=cfg.seed)
     for p in cfg.pushes:
         world.schedule_push(p)
@@ -65,23 +67,28 @@ class EpisodeSim:
     The one place that fixes the order of world operations and log rows (measure and log the
     first state; then per command: step, measure, log; end on a fall or a finished plan), shared
     by the in-process ``Episode`` and the sim worker, so both give the same ``trajectory_sha256``.
-    A state's row is logged lazily (``flush``): the sim worker sends the state first and logs it
-    while the controller computes.
+    ``state`` is what the controller receives (the sensors' readings); ``truth`` the plant's
+    exact state, for the log and the scores only. A state's row is logged lazily (``flush``):
+    the sim worker sends the readings first and logs the row when their answer arrives.
     """
 
     def __init__(self, cfg: EpisodeConfig, controller: WalkingController | None = None):
         self.cfg = cfg
         self.world, self.state = make_world(cfg, controller)
         self.logger = EpisodeLogger(cfg)
+        self.estimation = EstimationScore()
         self.dt = 1.0 / cfg.control_hz
-        self.stand_q = list(self.state.q)
+        self.stand_q = list(self.truth.q)
         self._pending: JointCommand | None = None  # the command that produced self.state
         self._meas: ZmpMeasurement | None = None
         self._logged = False
         self.fell = False
         self.done = False
         self.wall_start: float | None = None
-        self.flush()
+
+    @property
+    def truth(self) -> GroundTruth:
+        return self.world.truth()
 
     def measurement(self) -> ZmpMeasurement:
         """``World.measure()`` of the current state (taken once per state)."""
@@ -89,17 +96,19 @@ class EpisodeSim:
             self._meas = self.world.measure()
         return self._meas
 
-    def flush(self) -> None:
-        """Log the current state's row (state, the command that produced it, measurement)."""
+    def flush(self, answer: JointCommand | None = None) -> None:
+        """Log the current state's row (truth, readings, the command that produced it, the
+        measurement, and the estimate of ``answer``, the command computed from these readings)."""
         if not self._logged:
-            self.logger.record(self.state, self._pending, self.measurement())
+            self.logger.record(self.truth, self.state, self._pending, self.measurement(), answer)
             self._logged = True
 
-    def step(self, cmd: JointCommand) -> RobotState:
+    def step(self, cmd: JointCommand) -> SensorReadings:
         """One control period under ``cmd``; ends the episode on a fall or when ``cmd.done``."""
         if self.wall_start is None:
             self.wall_start = time.perf_counter()
-        self.flush()
+        self.estimation.add(self.truth, cmd)
+        self.flush(cmd)
         self.state = self.world.step(cmd)
         self._pending, self._meas, self._logged = cmd, None, False
         if self.world.fallen:
@@ -116,6 +125,7 @@ class EpisodeSim:
     def summary(self, extra: dict | None = None) -> dict:
         self.flush()
         wall = 0.0 if self.wall_start is None else time.perf_counter() - self.wall_start
+        extra = {"estimation": self.estimation.summary(), **(extra or {})}
         return self.logger.summary(self.world.pushes, self.fell, wall, extra)
 
     def body_poses(self) -> dict:
@@ -139,7 +149,7 @@ class Episode:
         return self.plant.world
 
     @property
-    def state(self) -> RobotState:
+    def state(self) -> SensorReadings:
         return self.plant.state
 
     @property

@@ -8,8 +8,8 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 from pushlab.config import GRAVITY, SAFE_MARGIN_M
+from pushlab.support import Sole, classify_region, signed_distance, support_polygon
 from pushlab.vocabulary import Region
-from pushlab.world.support import Sole, classify_region, signed_distance, support_polygon
 
 
 @dataclass

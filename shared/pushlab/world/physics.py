@@ -2,9 +2,10 @@
 
 The world knows no control law. ``step(command)`` applies a joint command (servo targets,
 stiffness, damping, feed-forward torque) for one control period of physics at ``PHYSICS_HZ``
-and returns what the robot senses (``RobotState``). Pushes are scheduled here and delivered by
-``pushlab.world.push_delivery``; ``measure()`` gives the support polygon, region and margins
-(``pushlab.world.measurement``) of the last sensed state.
+and returns what the robot's sensors read (``SensorReadings``, through ``pushlab.world.sensors``);
+``truth()`` gives the simulator's exact state (``GroundTruth``) for logs and evaluation. Pushes
+are scheduled here and delivered by ``pushlab.world.push_delivery``; ``measure()`` gives the
+support polygon, region and margins (``pushlab.world.measurement``) of the plant's state.
 """
 
 from __future__ import annotations
@@ -16,16 +17,19 @@ import numpy as np
 
 from pushlab import robot
 from pushlab.config import CONTACT_FRACTION, CONTROL_HZ, FALL_HEIGHT_M, GRAVITY, PHYSICS_HZ
-from pushlab.state import JointCommand, RobotState
+from pushlab.state import JointCommand, SensorReadings
+from pushlab.vocabulary import SensorProfile
 from pushlab.world.measurement import ZmpMeasurement, measure
 from pushlab.world.push_delivery import PushDelivery
 from pushlab.world.pushes import PushRecord, PushSpec
+from pushlab.world.sensors import SensorSuite
+from pushlab.world.truth import GroundTruth
 
 
 class World:
     """The biped and the ball in MuJoCo: actuation, physics, pushes and sensing."""
 
-    def __init__(self, control_hz: int = CONTROL_HZ):
+    def __init__(self, control_hz: int = CONTROL_HZ, sensors: SensorProfile = SensorProfile.REALISTIC):
         if PHYSICS_HZ % control_hz:
             raise ValueError(f"control rate {control_hz} Hz must divide the physics rate {PHYSICS_HZ} Hz")
         self.model = m = robot.load_model()
@@ -44,18 +48,20 @@ class World:
         self.sole_geom = {leg: m.geom(g).id for leg, g in robot.SOLE_GEOMS.items()}
         self.geom_leg = {gid: leg for leg, gid in self.sole_geom.items()}
         self.sole_site = {leg: m.site(s).id for leg, s in robot.SOLE_SITES.items()}
-        self.accel_adr = m.sensor_adr[m.sensor(robot.ACCEL_SENSOR).id]
-        self.gyro_adr = m.sensor_adr[m.sensor(robot.GYRO_SENSOR).id]
+        self.sensors = SensorSuite(m, self.nstep, sensors)
         self.weight = self.geo.mass * GRAVITY
         self._force6 = np.zeros(6)
         self.seq = 0
         self.delivery = PushDelivery(m, self.data)
         self._zmp_ref = [0.0, 0.0]
         self._gains: tuple[np.ndarray, np.ndarray] | None = None
+        self._truth: GroundTruth | None = None
 
     # -- lifecycle -----------------------------------------------------------------------------
-    def reset(self, initial, seed: int = 0) -> RobotState:
-        """Place the robot in ``initial`` (an InitialPose) at rest; returns the first state."""
+    def reset(self, initial, seed: int = 0) -> SensorReadings:
+        """Place the robot in ``initial`` (an InitialPose) at rest; returns the first readings.
+
+        ``seed`` draws the ball speeds of level pushes and, in its own stream, the sensor noise."""
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         self._gains = None
@@ -66,6 +72,8 @@ class World:
         self.delivery.reset(seed)
         self.seq = 0
         mujoco.mj_forward(m, d)
+        self._truth = None
+        self.sensors.reset(d, seed)
         return self.sense()
 
     @property
@@ -93,19 +101,30 @@ class World:
         d.ctrl[self.ff] = np.asarray(cmd.tau_ff) + kd * np.asarray(cmd.qd_des)
         self._zmp_ref = list(cmd.zmp_ref)
 
-    def step(self, cmd: JointCommand) -> RobotState:
-        """Apply ``cmd`` for one control period; returns the next state."""
+    def step(self, cmd: JointCommand) -> SensorReadings:
+        """Apply ``cmd`` for one control period; returns the sensors' next readings."""
         self.advance(cmd)
         return self.sense()
 
     def advance(self, cmd: JointCommand) -> None:
-        """The physics of one control period under ``cmd`` (pushes included), without sensing."""
+        """The physics of one control period under ``cmd`` (pushes included).
+
+        The sensors sample every physics step: ``mj_step`` leaves the sensor values of the state
+        it started from, so the samples of steps 2..n and of the final ``mj_forward`` are the
+        states at t0 + 1 .. t0 + n physics steps (t0's own sample closed the previous tick)."""
+        m, d = self.model, self.data
         self.apply(cmd)
         self.delivery.start()
-        mujoco.mj_step(self.model, self.data, nstep=self.nstep)
+        for i in range(self.nstep):
+            mujoco.mj_step(m, d)
+            if i > 0:
+                self.sensors.capture(d)
         self.delivery.update()
-        mujoco.mj_forward(self.model, self.data)
+        mujoco.mj_forward(m, d)
+        self.sensors.capture(d)
+        self.sensors.end_tick()
         self.seq += 1
+        self._truth = None
 
     # -- pushes --------------------------------------------------------------------------------
     def schedule_push(self, spec: PushSpec) -> None:
@@ -150,7 +169,17 @@ class World:
         cop = {leg: leg_moment[leg] / force[leg] if force[leg] > 1e-6 else None for leg in force}
         return force, zmp, cop
 
-    def sense(self) -> RobotState:
+    def sense(self) -> SensorReadings:
+        """What the robot's sensors have delivered by now (each channel with its latency)."""
+        return self.sensors.readings(self.seq, float(self.data.time))
+
+    def truth(self) -> GroundTruth:
+        """The simulator's exact state now (for logs and evaluation, never for the controller)."""
+        if self._truth is None:
+            self._truth = self._ground_truth()
+        return self._truth
+
+    def _ground_truth(self) -> GroundTruth:
         d = self.data
         mujoco.mj_subtreeVel(self.model, d)
         force, zmp, cop = self._contact_forces()
@@ -160,7 +189,7 @@ class World:
             math.atan2(d.site_xmat[self.sole_site[leg]][3], d.site_xmat[self.sole_site[leg]][0])
             for leg in robot.LEGS
         ]
-        return RobotState(
+        return GroundTruth(
             seq=self.seq,
             t=float(d.time),
             q=d.qpos[self.qadr].tolist(),
@@ -169,8 +198,6 @@ class World:
             base_quat=d.qpos[3:7].tolist(),
             base_linvel=d.qvel[0:3].tolist(),
             base_angvel=d.qvel[3:6].tolist(),
-            accel=d.sensordata[self.accel_adr : self.accel_adr + 3].tolist(),
-            gyro=d.sensordata[self.gyro_adr : self.gyro_adr + 3].tolist(),
             com=d.subtree_com[self.trunk].tolist(),
             com_vel=d.subtree_linvel[self.trunk].tolist(),
             foot_force=[force[leg] for leg in robot.LEGS],
@@ -181,6 +208,7 @@ class World:
         )
 
     def soles_in_contact(self) -> list[tuple[np.ndarray, float]]:
+        self.truth()
         d = self.data
         out = []
         for leg in robot.LEGS:
@@ -190,7 +218,8 @@ class World:
         return out
 
     def measure(self) -> ZmpMeasurement:
-        """Support polygon, region and margins of the last sensed state."""
+        """Support polygon, region and margins of the plant's current state."""
+        self.truth()
         g = self.geo
         soles = self.soles_in_contact()
         zmp = None if self._last_zmp is None else (float(self._last_zmp[0]), float(self._last_zmp[1]))

@@ -1,0 +1,1 @@
+"""The floating-base state estimator: what the controller knows, from the sensors alone."""

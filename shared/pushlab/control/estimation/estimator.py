@@ -1,0 +1,142 @@
+"""The controller's picture of the robot, from the sensor readings alone.
+
+``StateEstimator.update(readings)`` runs once per control tick:
+
+1. orientation from the IMU samples (``attitude``), starting upright;
+2. the legs at the measured joints (``body``): soles, ankles and COM relative to the trunk;
+3. the ground's push on each foot from its ankle F/T sensor (``wrench``) and contact from its
+   normal force (``contact``);
+4. base position and velocity from the IMU and the loaded legs (``odometry``);
+5. COM, COM velocity, soles, centres of pressure and ZMP in the estimator's world frame.
+
+The world frame is the estimator's own: it starts with the feet's midpoint at the origin and
+zero yaw, and position and yaw drift in it as they do on a real robot (neither is observable from
+these sensors). The walk is planned in that frame and re-anchored where the feet land.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pushlab import robot
+from pushlab.config import GRAVITY, PHYSICS_HZ
+from pushlab.control.estimation.attitude import AttitudeFilter
+from pushlab.control.estimation.body import BodyKinematics
+from pushlab.control.estimation.contact import BREAK_N, ContactDetector
+from pushlab.control.estimation.odometry import LegOdometry
+from pushlab.control.estimation.wrench import foot_model, ground_reaction
+from pushlab.state import SensorReadings
+
+#: A loaded foot's kinematics are fully trusted from this normal force up (N).
+FULL_TRUST_N = 150.0
+_GRAVITY = np.array([0.0, 0.0, -GRAVITY])
+
+
+@dataclass
+class Estimate:
+    """The estimated state of one tick (estimator's world frame)."""
+
+    t: float
+    q: list[float]  # the encoders, as read
+    base_pos: np.ndarray
+    base_quat: np.ndarray  # (w, x, y, z)
+    base_linvel: np.ndarray
+    base_angvel: np.ndarray  # world frame
+    accel: np.ndarray  # specific force, IMU frame: the mean of the tick's samples (decimation)
+    com: np.ndarray
+    com_vel: np.ndarray
+    foot_force: list[float]  # normal force [left, right], N
+    foot_pos: list[np.ndarray]  # sole centres
+    foot_yaw: list[float]
+    foot_cop: list[np.ndarray | None]  # (x, y) of each sole's centre of pressure
+    zmp: np.ndarray | None  # (x, y) of the whole robot's
+    contact: list[bool]
+
+
+def _yaw(rot: np.ndarray) -> float:
+    return float(np.arctan2(rot[1, 0], rot[0, 0]))
+
+
+class StateEstimator:
+    """Floating-base estimation for one walk, from an upright start on flat ground."""
+
+    def __init__(self, control_dt: float):
+        self.dt = control_dt
+        self.kin = BodyKinematics()
+        self.foot = foot_model()
+        self.contacts = [ContactDetector(control_dt) for _ in robot.LEGS]
+        self.attitude = AttitudeFilter(np.array([1.0, 0.0, 0.0, 0.0]), 1.0 / PHYSICS_HZ)
+        self.odometry: LegOdometry | None = None
+
+    def update(self, r: SensorReadings) -> Estimate:
+        accel, gyro = np.asarray(r.accel, dtype=float), np.asarray(r.gyro, dtype=float)
+        self.kin.update(r.q, r.qd)
+        acc_world = np.zeros(3)
+        first = self.odometry is None
+        if not first:  # the first readings are the initial pose itself
+            for g, f in zip(gyro, accel, strict=True):
+                self.attitude.update(g, f)
+                acc_world += self.attitude.rotation @ f
+            acc_world = acc_world / len(accel) + _GRAVITY
+        rot = self.attitude.rotation
+        omega_world = rot @ self.attitude.omega
+        forces, cops, feet_rot = self._feet(r, rot)
+        normal = [max(float(f[2]), 0.0) for f in forces]
+        contact = [c.update(fz) for c, fz in zip(self.contacts, normal, strict=True)]
+        trust = [min(max((fz - BREAK_N) / (FULL_TRUST_N - BREAK_N), 0.0), 1.0) if c else 0.0
+                 for fz, c in zip(normal, contact, strict=True)]
+        rel_pos, rel_vel = self._legs_world(rot)
+        odo = self._odometry(rel_pos)
+        if not first:
+            odo.predict(acc_world, self.dt, trust)
+        odo.correct(rel_pos, rel_vel, trust)
+        return self._estimate(r, rot, omega_world, accel.mean(axis=0), normal, cops, feet_rot, contact)
+
+    def _feet(self, r: SensorReadings, rot: np.ndarray):
+        forces, cops, feet_rot = [], [], []
+        for i, leg in enumerate(robot.LEGS):
+            foot_rot = rot @ self.kin.legs[leg].foot_rot
+            force, cop = ground_reaction(self.foot, r.ankle_force[i], r.ankle_torque[i], foot_rot)
+            forces.append(force)
+            cops.append(cop)
+            feet_rot.append(foot_rot)
+        return forces, cops, feet_rot
+
+    def _legs_world(self, rot: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Each sole from the trunk, and its velocity relative to the trunk, in world axes."""
+        omega = self.attitude.omega
+        rel_pos, rel_vel = [], []
+        for leg in robot.LEGS:
+            k = self.kin.legs[leg]
+            rel_pos.append(rot @ k.sole)
+            rel_vel.append(rot @ (np.cross(omega, k.sole) + k.sole_vel))
+        return rel_pos, rel_vel
+
+    def _odometry(self, rel_pos: list[np.ndarray]) -> LegOdometry:
+        """The filter, started on the first tick with the feet's midpoint at the origin, soles on z = 0."""
+        if self.odometry is None:
+            mid = (rel_pos[0] + rel_pos[1]) / 2.0
+            base = np.array([-mid[0], -mid[1], -mid[2]])
+            self.odometry = LegOdometry(base, [base + p for p in rel_pos])
+        return self.odometry
+
+    def _estimate(self, r, rot, omega_world, accel, normal, cops, feet_rot, contact) -> Estimate:
+        p, v = self.odometry.pos.copy(), self.odometry.vel.copy()
+        att = self.attitude
+        com = p + rot @ self.kin.com
+        com_vel = v + rot @ (np.cross(att.omega, self.kin.com) + self.kin.com_vel)
+        foot_pos, foot_cop = [], []
+        for i, leg in enumerate(robot.LEGS):
+            k = self.kin.legs[leg]
+            foot_pos.append(p + rot @ k.sole)
+            cop = cops[i]
+            foot_cop.append(None if cop is None else (p + rot @ k.ankle + feet_rot[i] @ cop)[:2])
+        loaded = [(f, c) for f, c in zip(normal, foot_cop, strict=True) if c is not None]
+        zmp = sum(f * c for f, c in loaded) / sum(f for f, _ in loaded) if loaded else None
+        return Estimate(
+            t=r.t, q=r.q, base_pos=p, base_quat=att.quat.copy(), base_linvel=v, base_angvel=omega_world,
+            accel=accel, com=com, com_vel=com_vel, foot_force=normal, foot_pos=foot_pos,
+            foot_yaw=[_yaw(fr) for fr in feet_rot], foot_cop=foot_cop, zmp=zmp, contact=contact,
+        )

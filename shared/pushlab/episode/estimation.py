@@ -1,0 +1,54 @@
+"""How well the controller's estimator tracked the plant: its telemetry against ground truth.
+
+Each command carries the estimate it was computed from (``JointCommand.est_*``); the command
+answers the readings of a tick whose ground truth the plant knows. Errors are RMS over the
+episode's ticks. Position and yaw are not observable from the robot's sensors, so
+``com_pos_rms_m`` includes the estimator's drift and ``orientation_rms_rad`` its yaw drift;
+``tilt_rms_rad`` is the observable part (roll and pitch).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pushlab.state import JointCommand
+from pushlab.world.truth import GroundTruth
+
+
+def _quat_angle(a, b) -> float:
+    """The rotation angle between two unit quaternions (w, x, y, z)."""
+    dot = abs(sum(x * y for x, y in zip(a, b, strict=True)))
+    return 2.0 * math.acos(min(1.0, dot))
+
+
+def _tilt(quat) -> np.ndarray:
+    w, x, y, z = quat
+    return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])  # R e_z
+
+
+class EstimationScore:
+    """Squared errors summed over the ticks of an episode."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self._sums = dict.fromkeys(("base_vel", "com_vel", "com_pos", "orientation", "tilt"), 0.0)
+
+    def add(self, truth: GroundTruth, cmd: JointCommand) -> None:
+        s = self._sums
+        s["base_vel"] += float(np.sum(np.subtract(cmd.est_base_linvel, truth.base_linvel) ** 2))
+        s["com_vel"] += float(np.sum(np.subtract(cmd.est_com_vel, truth.com_vel) ** 2))
+        s["com_pos"] += float(np.sum(np.subtract(cmd.est_com, truth.com) ** 2))
+        s["orientation"] += _quat_angle(cmd.est_base_quat, truth.base_quat) ** 2
+        cos_tilt = float(np.dot(_tilt(cmd.est_base_quat), _tilt(truth.base_quat)))
+        s["tilt"] += math.acos(min(1.0, max(-1.0, cos_tilt))) ** 2
+        self.n += 1
+
+    def summary(self) -> dict:
+        """``base_vel_rms_mps``, ``com_vel_rms_mps``, ``com_pos_rms_m``, ``orientation_rms_rad``, ``tilt_rms_rad``."""
+        names = {"base_vel": "base_vel_rms_mps", "com_vel": "com_vel_rms_mps", "com_pos": "com_pos_rms_m",
+                 "orientation": "orientation_rms_rad", "tilt": "tilt_rms_rad"}
+        if not self.n:
+            return dict.fromkeys(names.values())
+        return {names[k]: math.sqrt(v / self.n) for k, v in self._sums.items()}

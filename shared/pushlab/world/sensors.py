@@ -1,0 +1,176 @@
+"""The robot's sensors on the plant: joint encoders, the pelvis IMU and the ankle force/torque
+sensors, with the noise, bias, quantisation and latency of the parts they model.
+
+Every channel is sampled at the physics rate (1 kHz, the IMU's output rate). ``capture`` stores
+the exact values after each physics step; ``end_tick`` turns a control period's samples into
+readings (noise, bias random walk, quantisation, the drives' velocity filter) and ``readings``
+gives the controller what has arrived by now: each channel ``delay`` samples old. The noise is
+drawn from ``seed`` alone, so an episode is reproducible and another seed is another draw.
+
+Figures of the ``realistic`` profile (``../shared/control-notes.md`` has the sources):
+
+- gyro, Bosch BMI088: 0.014 deg/s/sqrt(Hz) over a 116 Hz noise bandwidth gives 2.6e-3 rad/s per
+  sample; a constant bias of sigma 1.7e-3 rad/s (0.1 deg/s, after the turn-on calibration) and a
+  random walk of 1e-6 rad/s/sqrt(s); 2 ms latency;
+- accelerometer, BMI088: 160-190 ug/sqrt(Hz) over 280 Hz gives 0.029 m/s^2 per sample; bias
+  sigma 0.02 m/s^2, random walk 1e-4 m/s^2/sqrt(s); 2 ms latency;
+- joint encoders, 17-bit absolute (RLS AksIM-2 class): rounded to 2 pi / 2^17 = 4.8e-5 rad; the
+  drives differentiate them and low-pass the velocity at 25 Hz (as Valkyrie's estimator does);
+  1 ms latency;
+- ankle 6-axis force/torque, ATI Mini58 SI-1400-60 class (a Mini45 saturates at our 30 N m):
+  0.6 N (x, y), 1 N (z), 0.015 N m per sample, zeroed at start (no offset); 2 ms latency.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from scipy.signal import lfilter
+
+from pushlab import robot
+from pushlab.config import PHYSICS_HZ
+from pushlab.state import SensorReadings
+from pushlab.vocabulary import SensorProfile
+
+#: The independent stream of the sensor noise inside an episode's seed (the ball has its own).
+NOISE_STREAM = 0x5E45
+
+
+@dataclass(frozen=True)
+class SensorFigures:
+    """One profile's figures, per 1 kHz sample (SI units; zero means exact)."""
+
+    gyro_noise: float  # rad/s
+    gyro_bias: float  # rad/s, sigma of the per-episode constant bias
+    gyro_bias_walk: float  # rad/s/sqrt(s)
+    accel_noise: float  # m/s^2
+    accel_bias: float  # m/s^2
+    accel_bias_walk: float  # m/s^2/sqrt(s)
+    encoder_bits: int  # 0 = exact angles
+    velocity_cutoff_hz: float  # the drives' low-pass on differentiated encoders; 0 = exact velocity
+    force_noise: tuple[float, float, float]  # N, foot frame x, y, z
+    torque_noise: float  # N m
+    imu_delay: int  # samples (ms at 1 kHz)
+    encoder_delay: int
+    ft_delay: int
+
+
+PROFILES: dict[SensorProfile, SensorFigures] = {
+    SensorProfile.IDEAL: SensorFigures(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, (0.0, 0.0, 0.0), 0.0, 0, 0, 0),
+    SensorProfile.REALISTIC: SensorFigures(
+        gyro_noise=2.6e-3, gyro_bias=1e-4, gyro_bias_walk=1e-6,
+        accel_noise=0.029, accel_bias=0.02, accel_bias_walk=1e-4,
+        encoder_bits=17, velocity_cutoff_hz=25.0,
+        force_noise=(0.6, 0.6, 1.0), torque_noise=0.015,
+        imu_delay=2, encoder_delay=1, ft_delay=2,
+    ),
+}
+
+# columns of one raw sample row: accel 3, gyro 3, force L/R 6, torque L/R 6, q 12, qd 12
+_ACC, _GYR, _FRC, _TRQ = slice(0, 3), slice(3, 6), slice(6, 12), slice(12, 18)
+_Q, _QD = slice(18, 18 + robot.NUM_JOINTS), slice(18 + robot.NUM_JOINTS, 18 + 2 * robot.NUM_JOINTS)
+_WIDTH = 18 + 2 * robot.NUM_JOINTS
+
+
+class SensorSuite:
+    """The sensors of one world: raw samples in, delayed noisy readings out."""
+
+    def __init__(self, model: mujoco.MjModel, samples_per_tick: int, profile: SensorProfile):
+        self.profile = SensorProfile(profile)
+        self.fig = PROFILES[self.profile]
+        self.n = samples_per_tick
+        sensor = {name: int(model.sensor_adr[model.sensor(name).id]) for name in (
+            robot.ACCEL_SENSOR, robot.GYRO_SENSOR, *robot.ANKLE_FORCE_SENSORS.values(),
+            *robot.ANKLE_TORQUE_SENSORS.values())}
+        left, right = robot.LEGS
+        self._sensor_idx = np.concatenate([np.arange(sensor[name], sensor[name] + 3) for name in (
+            robot.ACCEL_SENSOR, robot.GYRO_SENSOR,
+            robot.ANKLE_FORCE_SENSORS[left], robot.ANKLE_FORCE_SENSORS[right],
+            robot.ANKLE_TORQUE_SENSORS[left], robot.ANKLE_TORQUE_SENSORS[right])])
+        self.qadr = np.array([model.joint(n).qposadr[0] for n in robot.JOINT_NAMES])
+        self.vadr = np.array([model.joint(n).dofadr[0] for n in robot.JOINT_NAMES])
+        fig = self.fig
+        self._keep = max(fig.imu_delay + self.n, fig.encoder_delay + 1, fig.ft_delay + 1)
+        self._raw = np.zeros((self.n, _WIDTH))
+        self._i = 0
+        self._rng = np.random.default_rng()
+        self._history = np.zeros((self._keep, _WIDTH))
+        if fig.velocity_cutoff_hz > 0.0:
+            a = 1.0 - math.exp(-2.0 * math.pi * fig.velocity_cutoff_hz / PHYSICS_HZ)
+            self._lp_b, self._lp_a = np.array([a]), np.array([1.0, a - 1.0])
+        self._quantum = 2.0 * math.pi / 2**fig.encoder_bits if fig.encoder_bits else 0.0
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def reset(self, data: mujoco.MjData, seed: int) -> None:
+        """Start an episode from the current (forwarded) state: every buffer holds its reading."""
+        fig = self.fig
+        self._rng = np.random.default_rng([seed, NOISE_STREAM])
+        self._bias = np.concatenate([self._rng.normal(0.0, fig.accel_bias, 3), self._rng.normal(0.0, fig.gyro_bias, 3)])
+        self._i = 0
+        row = np.empty(_WIDTH)
+        self._sample_into(row, data)
+        if self._quantum:
+            row[_Q] = np.round(row[_Q] / self._quantum) * self._quantum
+        self._q_prev = row[_Q].copy()
+        self._lp_state = np.zeros((1, robot.NUM_JOINTS))  # the filter starts at rest
+        row[_QD] = 0.0 if fig.velocity_cutoff_hz > 0.0 else row[_QD]
+        self._history = np.tile(row, (self._keep, 1))
+
+    def _sample_into(self, row: np.ndarray, data: mujoco.MjData) -> None:
+        row[0:18] = data.sensordata[self._sensor_idx]
+        row[_Q] = data.qpos[self.qadr]
+        row[_QD] = data.qvel[self.vadr]
+
+    def capture(self, data: mujoco.MjData) -> None:
+        """Store the exact values of the sensors after one physics step (``n`` per control tick)."""
+        if self._i >= self.n:
+            raise RuntimeError(f"more than {self.n} samples in one control tick")
+        self._sample_into(self._raw[self._i], data)
+        self._i += 1
+
+    def end_tick(self) -> None:
+        """The control period's samples become readings (noise, bias walk, encoder, filter)."""
+        if self._i != self.n:
+            raise RuntimeError(f"a control tick needs {self.n} samples, got {self._i}")
+        self._i = 0
+        block = self._raw.copy()
+        if self.profile != SensorProfile.IDEAL:
+            self._corrupt(block)
+        self._history = np.concatenate([self._history[self.n:], block]) if self._keep > self.n else block[-self._keep:]
+
+    def _corrupt(self, block: np.ndarray) -> None:
+        fig, rng, n = self.fig, self._rng, self.n
+        dt = 1.0 / PHYSICS_HZ
+        walk_sigma = np.repeat([fig.accel_bias_walk, fig.gyro_bias_walk], 3) * math.sqrt(dt)
+        bias = self._bias + np.cumsum(rng.standard_normal((n, 6)) * walk_sigma, axis=0)
+        self._bias = bias[-1].copy()
+        white = np.repeat([fig.accel_noise, fig.gyro_noise], 3)
+        block[:, 0:6] += bias + rng.standard_normal((n, 6)) * white
+        ft = np.concatenate([fig.force_noise, fig.force_noise, [fig.torque_noise] * 6])
+        block[:, 6:18] += rng.standard_normal((n, 12)) * ft
+        if self._quantum:
+            block[:, _Q] = np.round(block[:, _Q] / self._quantum) * self._quantum
+        if fig.velocity_cutoff_hz > 0.0:
+            q = np.vstack([self._q_prev, block[:, _Q]])
+            raw_vel = np.diff(q, axis=0) * PHYSICS_HZ
+            block[:, _QD], self._lp_state = lfilter(self._lp_b, self._lp_a, raw_vel, axis=0, zi=self._lp_state)
+            self._q_prev = block[-1, _Q].copy()
+
+    # -- what the controller receives ----------------------------------------------------------
+    def readings(self, seq: int, t: float) -> SensorReadings:
+        h, fig = self._history, self.fig
+        last = len(h) - 1
+        imu = h[last - fig.imu_delay - self.n + 1 : last - fig.imu_delay + 1]
+        enc = h[last - fig.encoder_delay]
+        ft = h[last - fig.ft_delay]
+        return SensorReadings(
+            seq=seq, t=t, q=enc[_Q].tolist(), qd=enc[_QD].tolist(),
+            accel=imu[:, _ACC].tolist(), gyro=imu[:, _GYR].tolist(),
+            ankle_force=ft[_FRC].reshape(2, 3).tolist(), ankle_torque=ft[_TRQ].reshape(2, 3).tolist(),
+        )
+
+
+__all__ = ["NOISE_STREAM", "PROFILES", "SensorFigures", "SensorSuite"]
