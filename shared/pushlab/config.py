@@ -58,8 +58,11 @@ class BallLevel:
 
 #: The rigid ball of the ball pushes (``pushlab.world.push_delivery``).
 BALL_MASS_KG = 2.0
-BALL_GAP_M = 0.03  # the ball starts this far from the trunk surface, along the push direction
-BALL_HIT_HEIGHT_M = 0.25  # where it hits: this far above the hip axis (the middle of the torso box)
+BALL_GAP_M = 0.03  # the ball starts this far from the trunk's bumper, along the push line
+#: The ball's rebound speed over its impact speed (relative to the trunk), so that it delivers
+#: ``BALL_MASS_KG * speed * (1 + BALL_REBOUND)``: measured on the bumper at 0 deg, standing robot,
+#: each level's mid speed (0.093 .. 0.109). Aimed at the trunk's COM, it hits at the COM's height.
+BALL_REBOUND = 0.10
 BALL_PARK_AFTER_S = 0.3  # the ball is parked again this long after launch
 
 PUSH_LEVELS: dict[PushLevel, BallLevel] = {

@@ -111,6 +111,7 @@ def test_lockstep_pushed_episode_matches_in_process_and_streams_are_documented(s
     assert len(pushes) == 1
     p = pushes[0]
     assert p["level"] == "medium" and p["angle_deg"] == 10 and p["impulse_ns"] > 0 and p["delta_v_mps"] > 0
+    assert abs(p["delivered_angle_deg"] - 10) < 3 and len(p["impulse_vec_ns"]) == 2  # the ball acts where aimed
     assert p["schema"] == "pushlab.push/1" and p["robot"] == R and p["episode"] == ep
     record = {k: v for k, v in p.items() if k not in ("schema", "robot", "episode", "seq")}
     assert record == {k: summary["pushes"][0][k] for k in record}  # the summary adds the outcome
@@ -240,7 +241,10 @@ def test_exact_impulse_pushes_are_accepted_and_delivered(stack):
     [push] = of_episode(col, "push", ep)
     assert push["mode"] == "impulse" and push["level"] == "impulse" and push["angle_deg"] == 90.0
     assert push["impulse_ns"] == pytest.approx(12.5, rel=0.05)
+    assert push["impulse_vec_ns"] == pytest.approx([0.0, 12.5], abs=1e-6)
+    assert push["delivered_angle_deg"] == pytest.approx(90.0)
     assert summary["pushes"][0]["mode"] == "impulse"
+    assert summary["pushes"][0]["impulse_vec_ns"] == push["impulse_vec_ns"]
 
     ep = start(session, R, {"gait": "normal", "steps": 20, "clock": "realtime"})
     col.wait_for(lambda m: m.key.endswith("/state") and m.obj.get("episode") == ep and m.obj["seq"] >= 20, 30)
@@ -248,6 +252,8 @@ def test_exact_impulse_pushes_are_accepted_and_delivered(stack):
     assert ok and body["push"]["level"] == "impulse" and body["push"]["impulse_ns"] == 4.0, body
     m = col.wait_for(lambda m: m.key == f"pushlab/{R}/push" and m.obj.get("episode") == ep, 20, "impulse push")
     assert m.obj["mode"] == "impulse" and m.obj["angle_deg"] == 180.0
+    assert m.obj["impulse_vec_ns"] == pytest.approx([-4.0, 0.0], abs=1e-6)
+    assert abs(m.obj["delivered_angle_deg"]) == pytest.approx(180.0, abs=1e-6)
     for bad, words in (({"impulse_ns": 900}, ["impulse_ns", "500"]), ({"impulse_ns": 3, "speed_mps": 2},
                        ["speed_mps"]), ({"impulse_ns": "3"}, ["impulse_ns"])):
         [(ok, body)] = query(session, f"pushlab/{R}/control/push", json.dumps(bad))

@@ -276,8 +276,9 @@ def test_every_stream_decodes_into_its_type():
 @pytest.mark.parametrize(
     "stream, field, value",
     [("joints", "q", [0.0] * 11), ("joints", "seq", True), ("zmp", "region", "nowhere"), ("zmp", "margin", "1"),
-     ("strategy", "strategy", "fly"), ("push", "impulse_ns", None), ("status", "segment", -1),
-     ("status", "degraded", 0), ("prediction", "t", "soon"), ("bodies", "bodies", {"trunk": {"pos": [0, 0]}})],
+     ("strategy", "strategy", "fly"), ("push", "impulse_ns", None), ("push", "impulse_vec_ns", [3, 0, 0]),
+     ("status", "segment", -1), ("status", "degraded", 0), ("prediction", "t", "soon"),
+     ("bodies", "bodies", {"trunk": {"pos": [0, 0]}})],
 )
 def test_streams_refuse_bad_fields(stream, field, value):
     base = {
@@ -288,7 +289,8 @@ def test_streams_refuse_bad_fields(stream, field, value):
                 "capture_point": [0, 0], "cp_margin": None, "com": [0, 0, 1], "contact": [False, False]},
         "strategy": {"episode": "e", "seq": 1, "t": 0.0, "strategy": "hip", "previous": None},
         "push": {"episode": "e", "seq": 1, "level": "low", "time_s": 1.0, "angle_deg": 0.0, "mode": "ball",
-                 "ball_speed_mps": 2.0, "impulse_ns": 3.0, "impulse_vec": [3, 0, 0], "delta_v_mps": 0.1,
+                 "ball_speed_mps": 2.0, "impulse_ns": 3.0, "impulse_vec": [3, 0, 0], "impulse_vec_ns": [3, 0],
+                 "delivered_angle_deg": 0.0, "delta_v_mps": 0.1,
                  "com_vel_before": [0, 0, 0], "com_vel_after": [0.1, 0, 0]},
         "status": {"role": "sim", "state": "running"},
         "prediction": {"episode": "e", "task": "push", "label": "low"},

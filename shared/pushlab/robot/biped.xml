@@ -9,7 +9,9 @@
   joint's torque limit. The servos are `intvelocity` actuators: the set point (the activation) is
   set to q_des at each control tick and integrates qd_des in between (a first-order hold, as a
   servo drive does with position and velocity set points), so the set point never steps.
-  Collision classes: contype/conaffinity 1 = floor and soles; 2 = trunk and the pushing ball.
+  Collision classes: contype/conaffinity 1 = floor and soles; 2 = the pushing ball and what it can hit
+  (the trunk's bumper around the torso, the pelvis, the head; the torso box carries mass but collides
+  with nothing).
 -->
 <mujoco model="pushlab_biped">
   <compiler angle="degree" autolimits="true"/>
@@ -40,7 +42,12 @@
       <freejoint name="root"/>
       <site name="imu" pos="0 0 0.03" size="0.01"/>
       <geom name="pelvis" class="hittable" type="box" pos="0 0 0.03" size="0.08 0.11 0.05" mass="6" rgba="0.3 0.45 0.7 1"/>
-      <geom name="torso" class="hittable" type="box" pos="0 0 0.25" size="0.08 0.12 0.17" mass="14" rgba="0.3 0.45 0.7 1"/>
+      <geom name="torso" type="box" pos="0 0 0.25" size="0.08 0.12 0.17" mass="14" rgba="0.3 0.45 0.7 1"/>
+      <!-- The ball hits the bumper, not the torso box: a massless (no mass, no inertia), collision-only
+           vertical cylinder around the torso whose round section makes every contact normal horizontal
+           and through the trunk's vertical axis, so a ball aimed at that axis pushes along its line. Its
+           radius encloses the torso box (half-diagonal 0.144 m) and its height is the box's. -->
+      <geom name="bumper" class="hittable" type="cylinder" pos="0 0 0.25" size="0.145 0.17" mass="0" rgba="0.3 0.45 0.7 0.12"/>
       <geom name="head" class="hittable" type="sphere" pos="0 0 0.50" size="0.07" mass="2" rgba="0.85 0.85 0.9 1"/>
 
       <body name="left_hip_yaw_link" pos="0 0.09 0">

@@ -147,6 +147,7 @@ LENGTHS: dict[str, int] = {
     **{n: 2 for n in ("foot_force", "foot_pos", "foot_yaw", "zmp", "foot_cop", "zmp_ref", "capture_point",
                       "contact")},
     "base_quat": 4, "quat": 4, "pos": 3,
+    "impulse_vec_ns": 2,  # DeliveredPush: [x, y] in the robot's heading frame
 }
 _STATE_ROWS = table(_StateEnvelope, {"origin": 3}) + table(RobotState, LENGTHS)
 _COMMAND_ROWS = table(_CommandEnvelope) + table(JointCommand, LENGTHS)
@@ -269,6 +270,8 @@ class DeliveredPush:
     ball_speed_mps: float
     impulse_ns: float
     impulse_vec: list[float]
+    impulse_vec_ns: list[float]
+    delivered_angle_deg: float
     delta_v_mps: float
     com_vel_before: list[float]
     com_vel_after: list[float]

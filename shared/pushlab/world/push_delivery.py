@@ -2,6 +2,11 @@
 force on the trunk over ``IMPULSE_WINDOW_S``), and the measurement of what each one delivered
 (``PushRecord``).
 
+The ball flies along the push line, horizontally through the trunk's COM, at the trunk's bumper
+(a massless vertical cylinder around the torso in ``biped.xml``): the contact normal of a sphere
+on a cylinder it meets head-on is the line from the cylinder's axis to the sphere's centre, so the
+ball pushes along its line at every angle (the flat torso box turned it towards the face normal).
+
 ``PushDelivery`` holds the schedule and the one push in flight (``ActivePush``); the world calls
 ``start`` before a control period's physics and ``update`` after it.
 """
@@ -17,7 +22,6 @@ import numpy as np
 from pushlab import robot
 from pushlab.config import (
     BALL_GAP_M,
-    BALL_HIT_HEIGHT_M,
     BALL_MASS_KG,
     BALL_PARK_AFTER_S,
     IMPULSE_WINDOW_S,
@@ -28,6 +32,8 @@ from pushlab.world.pushes import PushRecord, PushSpec
 
 #: Where the ball waits between pushes (below the floor, out of every contact).
 BALL_PARK = np.array([0.0, 0.0, -5.0])
+#: The trunk geom the ball hits (``biped.xml``): a vertical cylinder about the trunk's axis.
+BUMPER_GEOM = "bumper"
 
 
 @dataclass
@@ -37,6 +43,7 @@ class ActivePush:
     spec: PushSpec
     mode: PushMode
     direction: np.ndarray  # unit vector, world frame
+    heading: float  # trunk yaw at the start, rad (the frame of angle_deg)
     t0: float  # sim time of the start, s
     com_vel0: np.ndarray  # COM velocity at the start, m/s
     speed: float  # ball speed relative to the trunk, m/s (0 for an impulse)
@@ -54,6 +61,7 @@ class PushDelivery:
         self.ball_qadr = model.joint(robot.BALL_BODY).qposadr[0]
         self.ball_vadr = model.joint(robot.BALL_BODY).dofadr[0]
         self.ball_geom = model.geom(robot.BALL_BODY).id
+        self.bumper = model.geom(BUMPER_GEOM).id
         self.pending: list[PushSpec] = []
         self.delivered: list[PushRecord] = []
         self.active: ActivePush | None = None
@@ -84,13 +92,14 @@ class PushDelivery:
             return
         spec = self.pending.pop(0)
         d = self.data
-        ang = self._heading() + math.radians(spec.angle_deg)
+        heading = self._heading()
+        ang = heading + math.radians(spec.angle_deg)
         direction = np.array([math.cos(ang), math.sin(ang), 0.0])
         mujoco.mj_subtreeVel(self.model, d)
         com_vel = d.subtree_linvel[self.trunk].copy()
         if spec.impulse_ns is not None:
             force = direction * (spec.impulse_ns / IMPULSE_WINDOW_S)
-            act = ActivePush(spec, PushMode.IMPULSE, direction, self.t, com_vel, 0.0, force=force)
+            act = ActivePush(spec, PushMode.IMPULSE, direction, heading, self.t, com_vel, 0.0, force=force)
             d.xfrc_applied[self.trunk, 0:3] = act.force
         else:
             lvl = PUSH_LEVELS[spec.level]
@@ -99,21 +108,17 @@ class PushDelivery:
                 if spec.speed_mps is not None
                 else self._rng.uniform(lvl.speed_min, lvl.speed_max)
             )
-            act = ActivePush(spec, PushMode.BALL, direction, self.t, com_vel, float(speed))
+            act = ActivePush(spec, PushMode.BALL, direction, heading, self.t, com_vel, float(speed))
             self._launch_ball(direction, float(speed))
             act.ball_v0 = d.qvel[self.ball_vadr : self.ball_vadr + 3].copy()
         self.active = act
 
     def _launch_ball(self, direction: np.ndarray, speed: float) -> None:
+        """The ball ``BALL_GAP_M`` off the bumper, flying along ``direction`` at the trunk's COM
+        (on the bumper's axis) at ``speed`` relative to the trunk."""
         d = self.data
-        rot = d.xmat[self.trunk].reshape(3, 3)
-        target = d.xpos[self.trunk] + rot @ np.array([0.0, 0.0, BALL_HIT_HEIGHT_M])
-        torso = self.model.geom("torso")
-        local = rot.T @ direction
-        hx, hy = torso.size[0], torso.size[1]
-        to_surface = min(hx / max(abs(local[0]), 1e-9), hy / max(abs(local[1]), 1e-9))
-        radius = self.model.geom_size[self.ball_geom][0]
-        start = target - direction * (to_surface + radius + BALL_GAP_M)
+        reach = self.model.geom_size[self.bumper][0] + self.model.geom_size[self.ball_geom][0]
+        start = d.xipos[self.trunk] - direction * (reach + BALL_GAP_M)
         trunk_vel = d.qvel[0:3].copy()
         trunk_vel[2] = 0.0
         d.qpos[self.ball_qadr : self.ball_qadr + 3] = start
@@ -165,6 +170,8 @@ class PushDelivery:
         mujoco.mj_subtreeVel(self.model, d)
         com_vel = d.subtree_linvel[self.trunk].copy()
         spec = act.spec
+        c, s = math.cos(act.heading), math.sin(act.heading)
+        local = [float(c * impulse_vec[0] + s * impulse_vec[1]), float(c * impulse_vec[1] - s * impulse_vec[0])]
         self.delivered.append(
             PushRecord(
                 level=spec.level,
@@ -174,6 +181,8 @@ class PushDelivery:
                 ball_speed_mps=act.speed,
                 impulse_ns=float(np.dot(impulse_vec, act.direction)),
                 impulse_vec=[float(v) for v in impulse_vec],
+                impulse_vec_ns=local,
+                delivered_angle_deg=math.degrees(math.atan2(local[1], local[0])),
                 delta_v_mps=float(np.dot(com_vel - act.com_vel0, act.direction)),
                 com_vel_before=[float(v) for v in act.com_vel0],
                 com_vel_after=[float(v) for v in com_vel],
@@ -182,4 +191,4 @@ class PushDelivery:
         self.active = None
 
 
-__all__ = ["BALL_PARK", "ActivePush", "PushDelivery"]
+__all__ = ["BALL_PARK", "BUMPER_GEOM", "ActivePush", "PushDelivery"]

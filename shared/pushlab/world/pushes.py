@@ -1,5 +1,5 @@
 """The one push type: what to deliver (``PushSpec``, validated here and nowhere else) and what
-was delivered (``PushRecord``).
+was delivered (``PushRecord``), and the impulse a ball level stands for (``nominal_impulse_ns``).
 
 A push is a named ball level, or an exact impulse (``impulse_ns`` set; its ``level`` is then
 ``PushMode.IMPULSE``). The CLI, the episode configuration, the world and the Zenoh requests all build
@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from pushlab.config import PUSH_LEVEL_NAMES
+from pushlab.config import BALL_MASS_KG, BALL_REBOUND, PUSH_LEVEL_NAMES, PUSH_LEVELS
 from pushlab.vocabulary import PushMode
 
 #: Bounds of a push request (s, deg, m/s, N s).
@@ -74,11 +74,25 @@ class PushRecord:
     angle_deg: float
     mode: str  # PushMode
     ball_speed_mps: float
-    impulse_ns: float  # delivered impulse (ball momentum change, or force x window)
-    impulse_vec: list[float]
+    impulse_ns: float  # delivered impulse along angle_deg (ball momentum change, or force x window)
+    impulse_vec: list[float]  # the delivered impulse, world frame [x, y, z], N s
+    impulse_vec_ns: list[float]  # its [x, y] in the robot's heading frame at the push's start
+    delivered_angle_deg: float  # direction of impulse_vec_ns, as angle_deg (0 = forward, 90 = left)
     delta_v_mps: float  # COM velocity change along the push direction
     com_vel_before: list[float]
     com_vel_after: list[float]
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def ball_impulse_ns(speed_mps: float) -> float:
+    """The impulse a ball at ``speed_mps`` (relative to the trunk) delivers on the bumper, N s."""
+    return BALL_MASS_KG * speed_mps * (1.0 + BALL_REBOUND)
+
+
+def nominal_impulse_ns(level: str) -> float:
+    """A ball level's nominal impulse: the ball at the middle of the level's speeds, N s."""
+    lvl = PUSH_LEVELS[level]
+    return ball_impulse_ns(0.5 * (lvl.speed_min + lvl.speed_max))
+
