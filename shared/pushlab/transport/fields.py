@@ -43,6 +43,13 @@ def is_nums(v: Any, n: int | None = None) -> bool:
     return ok and bool not in map(type, v)
 
 
+def is_vectors(v: Any, dim: int, n: int | None = None, n_max: int = MAX_ITEMS) -> bool:
+    """A list of ``dim``-vectors of finite numbers: exactly ``n`` of them, else 1 to ``n_max``."""
+    if type(v) is not list or (len(v) != n if n is not None else not 1 <= len(v) <= n_max):
+        return False
+    return all(is_nums(x, dim) for x in v)
+
+
 def _list_of(item: Check, n: int | None) -> Check:
     def check(v: Any) -> bool:
         if type(v) is not list or (len(v) != n if n is not None else len(v) > MAX_ITEMS):
@@ -102,11 +109,15 @@ class Row:
 
 
 def table(cls: type, lengths: dict[str, int] | None = None, extra: dict[str, Check] | None = None,
-          convert: dict[str, Callable[[Any], Any]] | None = None) -> tuple[Row, ...]:
-    """One row per dataclass field: its check, whether it is required, how to convert it."""
-    lengths, convert = lengths or {}, convert or {}
+          convert: dict[str, Callable[[Any], Any]] | None = None,
+          checks: dict[str, Check] | None = None) -> tuple[Row, ...]:
+    """One row per dataclass field: its check, whether it is required, how to convert it.
+
+    ``checks`` gives a field's own check by name (e.g. the exact shape of a nested list), in
+    place of the one its annotation and ``lengths`` give."""
+    lengths, convert, checks = lengths or {}, convert or {}, checks or {}
     return tuple(
-        Row(f.name, check_for(str(f.type), lengths.get(f.name), extra),
+        Row(f.name, checks.get(f.name) or check_for(str(f.type), lengths.get(f.name), extra),
             f.default is MISSING and f.default_factory is MISSING, convert.get(f.name))
         for f in dataclass_fields(cls)
     )

@@ -2,7 +2,8 @@
 
 Layout (``<robot>`` is one key chunk, see :func:`check_robot_id`)::
 
-    pushlab/<robot>/state            sim -> controller, every control tick
+    pushlab/<robot>/state            sim -> controller, every control tick: the sensors' readings only
+    pushlab/<robot>/truth            sim, every control tick: ground truth (recorder, evaluation; never the controller)
     pushlab/<robot>/joints           sim, every control tick
     pushlab/<robot>/zmp              sim, every control tick
     pushlab/<robot>/push             sim, one per push
@@ -25,6 +26,7 @@ PREFIX = "pushlab"
 LIVE = "@live"
 
 STATE = "state"
+TRUTH = "truth"
 JOINTS = "joints"
 ZMP = "zmp"
 PUSH = "push"
@@ -38,7 +40,7 @@ CONTROL = "control"
 PREDICTION = "prediction"  # classifier answers, published by whoever asked (the recorder logs them)
 
 #: Streams published under ``pushlab/<robot>/``.
-STREAMS: tuple[str, ...] = (STATE, JOINTS, ZMP, PUSH, COMMAND, STRATEGY, EPISODE, STATUS, BODIES, PREDICTION)
+STREAMS: tuple[str, ...] = (STATE, TRUTH, JOINTS, ZMP, PUSH, COMMAND, STRATEGY, EPISODE, STATUS, BODIES, PREDICTION)
 #: Verbs of the sim worker's control queryables.
 CONTROL_VERBS: tuple[str, ...] = ("start", "push", "stop", "reset")
 
@@ -79,6 +81,10 @@ def robot_key(robot: str, stream: str) -> str:
 
 def state_key(robot: str) -> str:
     return robot_key(robot, STATE)
+
+
+def truth_key(robot: str) -> str:
+    return robot_key(robot, TRUTH)
 
 
 def joints_key(robot: str) -> str:

@@ -2,8 +2,8 @@
 
 Every message is one JSON object (Zenoh encoding ``application/json``) whose ``schema`` field
 names its kind and version, e.g. ``"pushlab.state/1"``; any client decodes it with a JSON
-parser (``pushlab.transport.codec`` writes shortest round-trip floats, so a ``RobotState`` or
-``JointCommand`` decoded on the other side is bit-identical to the one sent).
+parser (``pushlab.transport.codec`` writes shortest round-trip floats, so ``SensorReadings``, a
+``JointCommand`` or a ``GroundTruth`` decoded on the other side is bit-identical to the one sent).
 
 Each stream has one dataclass here and one decoder (``decode_<stream>``, or ``decode_stream``):
 the envelope (object, schema), then every field checked by ``pushlab.transport.fields`` (strict
@@ -20,17 +20,18 @@ from enum import StrEnum
 from typing import Any
 
 from pushlab.robot import JOINT_NAMES, NUM_JOINTS
-from pushlab.state import JointCommand, RobotState
+from pushlab.state import JointCommand, SensorReadings
 from pushlab.transport import codec
-from pushlab.transport.fields import MAX_ITEMS, Row, is_nums, table
+from pushlab.transport.fields import MAX_ITEMS, Row, is_nums, is_vectors, table
 from pushlab.vocabulary import Clock, PushMode, Region, Strategy, StrategySet
 from pushlab.world.pushes import LEVEL_NAMES
+from pushlab.world.truth import GroundTruth
 
 PushLevelName = str  # a PushLevel or "impulse" (pushlab.world.pushes.LEVEL_NAMES)
 VERSION = 1
 ENCODING = "application/json"
 KINDS: tuple[str, ...] = (
-    "state", "command", "joints", "zmp", "push", "strategy", "episode", "status", "bodies",
+    "state", "command", "truth", "joints", "zmp", "push", "strategy", "episode", "status", "bodies",
     "model", "reply", "prediction",
 )
 SCHEMAS: dict[str, str] = {k: f"pushlab.{k}/{VERSION}" for k in KINDS}
@@ -96,7 +97,7 @@ def fill(rows: tuple[Row, ...], obj: dict, kind: str) -> dict[str, Any]:
 
 @dataclass
 class StateMsg:
-    """A state on the wire.
+    """The sensor readings of one tick on the wire (``pushlab/<robot>/state``, to the controller).
 
     ``episode`` names the episode, ``segment`` the part of it one controller core drives (0, then
     +1 each time control is handed back after a lost controller); ``config`` is the
@@ -109,7 +110,7 @@ class StateMsg:
     segment: int
     origin: list[float]
     config: dict
-    state: RobotState
+    state: SensorReadings
 
 
 @dataclass
@@ -142,17 +143,25 @@ class _CommandEnvelope(_Envelope):
 #: Lengths of the lists of the control loop (per joint, or fixed by the robot: 2 feet, xyz, wxyz).
 LENGTHS: dict[str, int] = {
     **{n: NUM_JOINTS for n in ("q", "qd", "q_des", "qd_des", "kp", "kd", "tau_ff", "names")},
-    **{n: 3 for n in ("base_pos", "base_linvel", "base_angvel", "accel", "gyro", "com", "com_vel", "com_ref",
-                      "impulse_vec", "com_vel_before", "com_vel_after")},
+    **{n: 3 for n in ("base_pos", "base_linvel", "base_angvel", "com", "com_vel", "com_ref",
+                      "impulse_vec", "com_vel_before", "com_vel_after",
+                      "est_base_pos", "est_base_linvel", "est_com", "est_com_vel")},
     **{n: 2 for n in ("foot_force", "foot_pos", "foot_yaw", "zmp", "foot_cop", "zmp_ref", "capture_point",
-                      "contact")},
-    "base_quat": 4, "quat": 4, "pos": 3,
+                      "contact", "est_zmp", "est_foot_force")},
+    "base_quat": 4, "quat": 4, "pos": 3, "est_base_quat": 4,
     "impulse_vec_ns": 2,  # DeliveredPush: [x, y] in the robot's heading frame
 }
-_STATE_ROWS = table(_StateEnvelope, {"origin": 3}) + table(RobotState, LENGTHS)
+#: Nested lists of a fixed shape: the IMU samples of a tick (1 to MAX_ITEMS xyz vectors, one per
+#: physics step since the previous tick), the two ankles' force / torque and the two soles' xyz.
+SHAPES: dict[str, Any] = {
+    **{n: lambda v: is_vectors(v, 3) for n in ("accel", "gyro")},
+    **{n: lambda v: is_vectors(v, 3, 2) for n in ("ankle_force", "ankle_torque", "foot_pos")},
+}
+_STATE_ROWS = table(_StateEnvelope, {"origin": 3}) + table(SensorReadings, LENGTHS, checks=SHAPES)
 _COMMAND_ROWS = table(_CommandEnvelope) + table(JointCommand, LENGTHS)
-_STATE_NAMES = tuple(f.name for f in dataclass_fields(RobotState))
+_STATE_NAMES = tuple(f.name for f in dataclass_fields(SensorReadings))
 _COMMAND_NAMES = tuple(f.name for f in dataclass_fields(JointCommand))
+_TRUTH_NAMES = tuple(f.name for f in dataclass_fields(GroundTruth))
 
 
 def _shallow(obj: Any, names: tuple[str, ...]) -> dict:
@@ -161,16 +170,17 @@ def _shallow(obj: Any, names: tuple[str, ...]) -> dict:
 
 
 def encode_state(
-    robot: str, episode: str, config: dict, state: RobotState, segment: int = 0,
+    robot: str, episode: str, config: dict, state: SensorReadings, segment: int = 0,
     origin: list[float] | None = None,
 ) -> bytes:
+    """The ``state`` message: the sensors' readings (never ground truth) and the segment's plan."""
     body = {"episode": episode, "segment": segment, "origin": origin or [0.0, 0.0, 0.0], "config": config}
     return encode("state", {**body, **_shallow(state, _STATE_NAMES)}, robot)
 
 
 def decode_state(payload: Any) -> StateMsg:
     v = fill(_STATE_ROWS, decode(payload, "state"), "state")
-    state = RobotState(**{k: v[k] for k in _STATE_NAMES})
+    state = SensorReadings(**{k: v[k] for k in _STATE_NAMES})
     return StateMsg(v["robot"], v["episode"], v["segment"], v["origin"], v["config"], state)
 
 
@@ -207,9 +217,21 @@ VOCABULARY = {
 
 
 @dataclass
+class TruthMsg(GroundTruth):
+    """``pushlab/<robot>/truth``: the plant's exact state of one tick, for the recorder and the
+    evaluation only (the controller reads ``state``, the sensors' readings, and never this)."""
+
+    episode: str
+    robot: str | None = None
+
+    def ground_truth(self) -> GroundTruth:
+        return GroundTruth(**{n: getattr(self, n) for n in _TRUTH_NAMES})
+
+
+@dataclass
 class JointsMsg:
-    """``pushlab/<robot>/joints``: angles / velocities of all 12 joints, named; ``q_des`` of the
-    command that led to this state (None for the first)."""
+    """``pushlab/<robot>/joints``: true angles / velocities of all 12 joints, named; ``q_des`` of
+    the command that led to this state (None for the first)."""
 
     episode: str
     seq: int
@@ -429,10 +451,10 @@ _CONVERT = {
 _TYPES = {**VOCABULARY, "dict[str,BodyPose]": _is_bodies, "list[PushOutcome]": _is_outcomes}
 #: The typed message of each stream the sim publishes (and of predictions).
 STREAMS: dict[str, type] = {
-    "joints": JointsMsg, "zmp": ZmpMsg, "bodies": BodiesMsg, "push": PushMsg, "strategy": StrategyMsg,
-    "episode": EpisodeMsg, "status": StatusMsg, "prediction": PredictionMsg,
+    "truth": TruthMsg, "joints": JointsMsg, "zmp": ZmpMsg, "bodies": BodiesMsg, "push": PushMsg,
+    "strategy": StrategyMsg, "episode": EpisodeMsg, "status": StatusMsg, "prediction": PredictionMsg,
 }
-_ROWS = {kind: table(cls, LENGTHS, _TYPES, _CONVERT) for kind, cls in STREAMS.items()}
+_ROWS = {kind: table(cls, LENGTHS, _TYPES, _CONVERT, SHAPES) for kind, cls in STREAMS.items()}
 
 
 def decode_body(kind: str, obj: dict) -> Any:
@@ -445,8 +467,13 @@ def decode_stream(kind: str, payload: Any) -> Any:
     return decode_body(kind, decode(payload, kind))
 
 
-def joints_body(state: RobotState, cmd: JointCommand | None) -> dict:
-    """The body of a ``joints`` message (without its episode)."""
+def truth_body(truth: GroundTruth) -> dict:
+    """The body of a ``truth`` message (without its episode)."""
+    return _shallow(truth, _TRUTH_NAMES)
+
+
+def joints_body(state: GroundTruth, cmd: JointCommand | None) -> dict:
+    """The body of a ``joints`` message (without its episode): the plant's true joint state."""
     return {
         "seq": state.seq, "t": state.t, "names": list(JOINT_NAMES), "q": state.q, "qd": state.qd,
         "q_des": None if cmd is None else cmd.q_des,

@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from pushlab.episode.config import EpisodeConfig
 from pushlab.transport.codec import as_bytes
 from pushlab.transport.messages import DecodeError, encode, loads
-from pushlab.vocabulary import Clock, PushMode
+from pushlab.vocabulary import Clock, PushMode, SensorProfile
 from pushlab.world.pushes import PushSpec
 
 MAX_PUSHES = 64
@@ -72,6 +72,7 @@ class StartRequest(_Req):
     pushes: list[PushItem] = Field(default_factory=list, max_length=MAX_PUSHES)
     control_hz: int = EpisodeConfig.control_hz
     strategies: str = EpisodeConfig.strategies
+    sensors: SensorProfile | None = Field(None, strict=False)  # None: the sim worker's profile (--sensors)
 
     @model_validator(mode="after")
     def _valid(self) -> StartRequest:
@@ -84,10 +85,11 @@ class StartRequest(_Req):
         d["pushes"] = [{k: v for k, v in p.items() if v is not None} for p in d["pushes"]]
         return d
 
-    def episode_config(self) -> EpisodeConfig:
-        """The episode, checked by ``EpisodeConfig.validate`` (``ValueError`` with the reason)."""
-        d = self.model_dump(exclude={"clock", "pushes"})
-        return EpisodeConfig(**d, pushes=[p.spec(p.time_s) for p in self.pushes])
+    def episode_config(self, sensors: str = EpisodeConfig.sensors) -> EpisodeConfig:
+        """The episode, checked by ``EpisodeConfig.validate`` (``ValueError`` with the reason);
+        ``sensors`` is its profile when the request names none."""
+        d = self.model_dump(exclude={"clock", "pushes", "sensors"})
+        return EpisodeConfig(**d, sensors=str(self.sensors or sensors), pushes=[p.spec(p.time_s) for p in self.pushes])
 
 
 class PushRequest(_PushFields):
