@@ -143,6 +143,8 @@ class WalkingController:
 
     # -- the control tick ----------------------------------------------------------------------
     def step(self, readings: SensorReadings) -> JointCommand:
+        if not isinstance(readings, SensorReadings):
+            raise TypeError(f"the controller takes SensorReadings only, not {type(readings).__name__}")
         t = self.k * self.dt
         self._state = state = self.estimator.update(readings)
         self.supervisor.begin_tick(t)

@@ -28,7 +28,6 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from scipy.signal import lfilter
 
 from pushlab import robot
 from pushlab.config import PHYSICS_HZ
@@ -69,8 +68,8 @@ PROFILES: dict[SensorProfile, SensorFigures] = {
     ),
 }
 
-# columns of one raw sample row: accel 3, gyro 3, force L/R 6, torque L/R 6, q 12, qd 12
-_ACC, _GYR, _FRC, _TRQ = slice(0, 3), slice(3, 6), slice(6, 12), slice(12, 18)
+# columns of one raw sample row: accel 3, gyro 3, (force 3, torque 3) left then right, q 12, qd 12
+_ACC, _GYR, _FT = slice(0, 3), slice(3, 6), slice(6, 18)
 _Q, _QD = slice(18, 18 + robot.NUM_JOINTS), slice(18 + robot.NUM_JOINTS, 18 + 2 * robot.NUM_JOINTS)
 _WIDTH = 18 + 2 * robot.NUM_JOINTS
 
@@ -88,8 +87,8 @@ class SensorSuite:
         left, right = robot.LEGS
         self._sensor_idx = np.concatenate([np.arange(sensor[name], sensor[name] + 3) for name in (
             robot.ACCEL_SENSOR, robot.GYRO_SENSOR,
-            robot.ANKLE_FORCE_SENSORS[left], robot.ANKLE_FORCE_SENSORS[right],
-            robot.ANKLE_TORQUE_SENSORS[left], robot.ANKLE_TORQUE_SENSORS[right])])
+            robot.ANKLE_FORCE_SENSORS[left], robot.ANKLE_TORQUE_SENSORS[left],
+            robot.ANKLE_FORCE_SENSORS[right], robot.ANKLE_TORQUE_SENSORS[right])])
         self.qadr = np.array([model.joint(n).qposadr[0] for n in robot.JOINT_NAMES])
         self.vadr = np.array([model.joint(n).dofadr[0] for n in robot.JOINT_NAMES])
         fig = self.fig
@@ -98,9 +97,11 @@ class SensorSuite:
         self._i = 0
         self._rng = np.random.default_rng()
         self._history = np.zeros((self._keep, _WIDTH))
-        if fig.velocity_cutoff_hz > 0.0:
-            a = 1.0 - math.exp(-2.0 * math.pi * fig.velocity_cutoff_hz / PHYSICS_HZ)
-            self._lp_b, self._lp_a = np.array([a]), np.array([1.0, a - 1.0])
+        self._lp_gain = 1.0 - math.exp(-2.0 * math.pi * fig.velocity_cutoff_hz / PHYSICS_HZ)
+        walk = np.repeat([fig.accel_bias_walk, fig.gyro_bias_walk], 3) / math.sqrt(PHYSICS_HZ)
+        white = np.repeat([fig.accel_noise, fig.gyro_noise], 3)
+        ft = np.concatenate([fig.force_noise, [fig.torque_noise] * 3, fig.force_noise, [fig.torque_noise] * 3])
+        self._sigma = np.concatenate([walk, white, ft])
         self._quantum = 2.0 * math.pi / 2**fig.encoder_bits if fig.encoder_bits else 0.0
 
     # -- lifecycle -----------------------------------------------------------------------------
@@ -115,7 +116,7 @@ class SensorSuite:
         if self._quantum:
             row[_Q] = np.round(row[_Q] / self._quantum) * self._quantum
         self._q_prev = row[_Q].copy()
-        self._lp_state = np.zeros((1, robot.NUM_JOINTS))  # the filter starts at rest
+        self._vel = np.zeros(robot.NUM_JOINTS)  # the drives' velocity filter starts at rest
         row[_QD] = 0.0 if fig.velocity_cutoff_hz > 0.0 else row[_QD]
         self._history = np.tile(row, (self._keep, 1))
 
@@ -142,22 +143,22 @@ class SensorSuite:
         self._history = np.concatenate([self._history[self.n:], block]) if self._keep > self.n else block[-self._keep:]
 
     def _corrupt(self, block: np.ndarray) -> None:
-        fig, rng, n = self.fig, self._rng, self.n
-        dt = 1.0 / PHYSICS_HZ
-        walk_sigma = np.repeat([fig.accel_bias_walk, fig.gyro_bias_walk], 3) * math.sqrt(dt)
-        bias = self._bias + np.cumsum(rng.standard_normal((n, 6)) * walk_sigma, axis=0)
+        fig, n = self.fig, self.n
+        noise = self._rng.standard_normal((n, 24)) * self._sigma  # bias walk 6, white 6, F/T 12
+        bias = self._bias + np.cumsum(noise[:, 0:6], axis=0)
         self._bias = bias[-1].copy()
-        white = np.repeat([fig.accel_noise, fig.gyro_noise], 3)
-        block[:, 0:6] += bias + rng.standard_normal((n, 6)) * white
-        ft = np.concatenate([fig.force_noise, fig.force_noise, [fig.torque_noise] * 6])
-        block[:, 6:18] += rng.standard_normal((n, 12)) * ft
+        block[:, 0:6] += bias + noise[:, 6:12]
+        block[:, 6:18] += noise[:, 12:24]
         if self._quantum:
-            block[:, _Q] = np.round(block[:, _Q] / self._quantum) * self._quantum
+            block[:, _Q] = np.round(block[:, _Q] * (1.0 / self._quantum)) * self._quantum
         if fig.velocity_cutoff_hz > 0.0:
-            q = np.vstack([self._q_prev, block[:, _Q]])
-            raw_vel = np.diff(q, axis=0) * PHYSICS_HZ
-            block[:, _QD], self._lp_state = lfilter(self._lp_b, self._lp_a, raw_vel, axis=0, zi=self._lp_state)
-            self._q_prev = block[-1, _Q].copy()
+            q_prev, vel, a = self._q_prev, self._vel, self._lp_gain
+            for row in block:  # differentiate the encoders, then the drives' first-order low-pass
+                q = row[_Q]
+                vel += a * ((q - q_prev) * PHYSICS_HZ - vel)
+                row[_QD] = vel
+                q_prev = q
+            self._q_prev = q_prev.copy()
 
     # -- what the controller receives ----------------------------------------------------------
     def readings(self, seq: int, t: float) -> SensorReadings:
@@ -165,11 +166,11 @@ class SensorSuite:
         last = len(h) - 1
         imu = h[last - fig.imu_delay - self.n + 1 : last - fig.imu_delay + 1]
         enc = h[last - fig.encoder_delay]
-        ft = h[last - fig.ft_delay]
+        wrench = h[last - fig.ft_delay, _FT].reshape(2, 6)
         return SensorReadings(
             seq=seq, t=t, q=enc[_Q].tolist(), qd=enc[_QD].tolist(),
             accel=imu[:, _ACC].tolist(), gyro=imu[:, _GYR].tolist(),
-            ankle_force=ft[_FRC].reshape(2, 3).tolist(), ankle_torque=ft[_TRQ].reshape(2, 3).tolist(),
+            ankle_force=wrench[:, 0:3].tolist(), ankle_torque=wrench[:, 3:6].tolist(),
         )
 
 

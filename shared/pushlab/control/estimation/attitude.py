@@ -23,7 +23,6 @@ TILT_GAIN = 0.05
 BIAS_GAIN = 0.002
 #: m/s^2: no tilt correction while | |f| - g | exceeds this.
 ACCEL_GATE = 1.0
-E_Z = np.array([0.0, 0.0, 1.0])
 
 
 def tilt_quat(specific_force) -> np.ndarray:
@@ -38,7 +37,9 @@ def tilt_quat(specific_force) -> np.ndarray:
 
 
 class AttitudeFilter:
-    """Orientation of the trunk (world <- IMU) and the gyro bias it has learnt."""
+    """Orientation of the trunk (world <- IMU) and the gyro bias it has learnt.
+
+    Plain floats and MuJoCo's quaternion routines: it runs at every IMU sample."""
 
     def __init__(self, quat, dt: float):
         self.quat = np.asarray(quat, dtype=float).copy()
@@ -46,23 +47,37 @@ class AttitudeFilter:
         self.dt = dt
         self.omega = np.zeros(3)  # the last bias-corrected angular velocity, IMU frame
         self._mat = np.empty(9)
+        self._vec = np.empty(3)
+        self._acc = np.empty(3)
 
     @property
     def rotation(self) -> np.ndarray:
         mujoco.mju_quat2Mat(self._mat, self.quat)
         return self._mat.reshape(3, 3).copy()
 
-    def update(self, gyro, accel) -> None:
-        """One IMU sample: gyro (rad/s) and accelerometer (m/s^2), both in the IMU frame."""
-        omega = np.asarray(gyro, dtype=float) - self.bias
-        self.omega = omega
-        f = np.asarray(accel, dtype=float)
-        norm = float(np.linalg.norm(f))
+    def update(self, gyro, accel) -> np.ndarray:
+        """One IMU sample: gyro (rad/s) and accelerometer (m/s^2), both in the IMU frame.
+
+        Returns the specific force in the world frame at the updated orientation."""
+        b = self.bias
+        wx, wy, wz = gyro[0] - b[0], gyro[1] - b[1], gyro[2] - b[2]
+        self.omega = np.array((wx, wy, wz))
+        fx, fy, fz = accel[0], accel[1], accel[2]
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
         if abs(norm - GRAVITY) < ACCEL_GATE:
-            mujoco.mju_quat2Mat(self._mat, self.quat)
-            up_est = self._mat.reshape(3, 3).T @ E_Z
-            err = np.cross(f / norm, up_est)
-            omega = omega + TILT_GAIN * err
-            self.bias -= BIAS_GAIN * err * self.dt
-        mujoco.mju_quatIntegrate(self.quat, omega, self.dt)
+            qw, qx, qy, qz = self.quat
+            ux, uy, uz = 2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
+            fx, fy, fz = fx / norm, fy / norm, fz / norm
+            ex, ey, ez = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux  # measured up x estimated up
+            wx, wy, wz = wx + TILT_GAIN * ex, wy + TILT_GAIN * ey, wz + TILT_GAIN * ez
+            k = BIAS_GAIN * self.dt
+            b[0] -= k * ex
+            b[1] -= k * ey
+            b[2] -= k * ez
+        v = self._vec
+        v[0], v[1], v[2] = wx, wy, wz
+        mujoco.mju_quatIntegrate(self.quat, v, self.dt)
         mujoco.mju_normalize4(self.quat)
+        v[0], v[1], v[2] = accel[0], accel[1], accel[2]
+        mujoco.mju_rotVecQuat(self._acc, v, self.quat)
+        return self._acc

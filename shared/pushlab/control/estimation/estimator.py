@@ -55,6 +55,11 @@ class Estimate:
     contact: list[bool]
 
 
+def cross(a, b) -> np.ndarray:
+    """``np.cross`` of two 3-vectors in plain floats (numpy's costs 20 us)."""
+    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+
+
 def _yaw(rot: np.ndarray) -> float:
     return float(np.arctan2(rot[1, 0], rot[0, 0]))
 
@@ -76,9 +81,8 @@ class StateEstimator:
         acc_world = np.zeros(3)
         first = self.odometry is None
         if not first:  # the first readings are the initial pose itself
-            for g, f in zip(gyro, accel, strict=True):
-                self.attitude.update(g, f)
-                acc_world += self.attitude.rotation @ f
+            for g, f in zip(r.gyro, r.accel, strict=True):
+                acc_world += self.attitude.update(g, f)
             acc_world = acc_world / len(accel) + _GRAVITY
         rot = self.attitude.rotation
         omega_world = rot @ self.attitude.omega
@@ -111,7 +115,7 @@ class StateEstimator:
         for leg in robot.LEGS:
             k = self.kin.legs[leg]
             rel_pos.append(rot @ k.sole)
-            rel_vel.append(rot @ (np.cross(omega, k.sole) + k.sole_vel))
+            rel_vel.append(rot @ (cross(omega, k.sole) + k.sole_vel))
         return rel_pos, rel_vel
 
     def _odometry(self, rel_pos: list[np.ndarray]) -> LegOdometry:
@@ -126,7 +130,7 @@ class StateEstimator:
         p, v = self.odometry.pos.copy(), self.odometry.vel.copy()
         att = self.attitude
         com = p + rot @ self.kin.com
-        com_vel = v + rot @ (np.cross(att.omega, self.kin.com) + self.kin.com_vel)
+        com_vel = v + rot @ (cross(att.omega, self.kin.com) + self.kin.com_vel)
         foot_pos, foot_cop = [], []
         for i, leg in enumerate(robot.LEGS):
             k = self.kin.legs[leg]

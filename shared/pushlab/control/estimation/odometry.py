@@ -11,6 +11,8 @@ the air): the velocity and height terms then fade out and the foot follows the l
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 #: Noise figures (SI, per second where a rate): the filter's tuning.
@@ -25,6 +27,13 @@ HEIGHT_NOISE = 0.002  # m
 DISTRUST = 100.0
 
 _I3 = np.eye(3)
+
+
+@cache
+def _transition(dt: float) -> np.ndarray:
+    A = np.eye(12)
+    A[0:3, 3:6] = _I3 * dt
+    return A
 
 
 class LegOdometry:
@@ -47,8 +56,7 @@ class LegOdometry:
         x, P = self.x, self.P
         x[0:3] += x[3:6] * dt + 0.5 * accel_world * dt * dt
         x[3:6] += accel_world * dt
-        A = np.eye(12)
-        A[0:3, 3:6] = _I3 * dt
+        A = _transition(dt)
         P = A @ P @ A.T
         q = np.empty(12)
         q[0:3] = POS_PROCESS**2 * dt
@@ -63,34 +71,45 @@ class LegOdometry:
         """Fuse the legs: ``rel_pos[i] = R r_i`` and ``rel_vel[i] = R (omega x r_i + r_i')`` (world).
 
         A foot in the air (trust 0) gives only its position relative to the trunk."""
-        rows, z, r = [], [], []
+        loaded = tuple(k > 0.0 for k in trust)
+        H = _measurement_matrix(loaded)
+        z, r = [], []
         for i, k in enumerate(trust):
-            foot = 6 + 3 * i
-            for axis in range(3):
-                h = np.zeros(12)
-                h[axis], h[foot + axis] = 1.0, -1.0
-                rows.append(h)
-            z.extend(-rel_pos[i])
-            r.extend([KIN_POS_NOISE**2] * 3)
-            if k <= 0.0:
-                continue
-            scale = 1.0 + DISTRUST * (1.0 - k)
-            for axis in range(3):
-                h = np.zeros(12)
-                h[3 + axis] = 1.0
-                rows.append(h)
-            z.extend(-rel_vel[i])
-            r.extend([KIN_VEL_NOISE**2 * scale] * 3)
-            h = np.zeros(12)
-            h[foot + 2] = 1.0
-            rows.append(h)
-            z.append(0.0)
-            r.append(HEIGHT_NOISE**2 * scale)
-        H, z, r = np.array(rows), np.array(z), np.array(r)
+            z.append(-rel_pos[i])
+            r.append(_POS_R)
+            if loaded[i]:
+                scale = 1.0 + DISTRUST * (1.0 - k)
+                z.append(-rel_vel[i])
+                z.append(_ZERO)
+                r.append(_VEL_HEIGHT_R * scale)
+        z, r = np.concatenate(z), np.concatenate(r)
         P = self.P
         S = H @ P @ H.T
         S[np.diag_indices(len(r))] += r
         K = np.linalg.solve(S, H @ P).T
         self.x = self.x + K @ (z - H @ self.x)
-        ikh = np.eye(12) - K @ H
+        ikh = _I12 - K @ H
         self.P = ikh @ P @ ikh.T + (K * r) @ K.T
+
+
+_I12 = np.eye(12)
+_ZERO = np.zeros(1)
+_POS_R = np.full(3, KIN_POS_NOISE**2)
+_VEL_HEIGHT_R = np.array([KIN_VEL_NOISE**2] * 3 + [HEIGHT_NOISE**2])
+
+
+@cache
+def _measurement_matrix(loaded: tuple[bool, ...]) -> np.ndarray:
+    """Rows per foot: its position from the trunk (3); if loaded, the trunk velocity (3) and its height."""
+    rows = []
+    for i, on in enumerate(loaded):
+        foot = 6 + 3 * i
+        pos = np.zeros((3, 12))
+        pos[:, 0:3], pos[:, foot : foot + 3] = _I3, -_I3
+        rows.append(pos)
+        if on:
+            vel = np.zeros((4, 12))
+            vel[0:3, 3:6] = _I3
+            vel[3, foot + 2] = 1.0
+            rows.append(vel)
+    return np.vstack(rows)

@@ -39,7 +39,9 @@ def ground_reaction(foot: FootModel, force, torque, foot_to_world: np.ndarray):
     """(world force (3,), CoP in the foot frame on the sole plane (3,) or None)."""
     g_foot = foot_to_world.T @ np.array([0.0, 0.0, -GRAVITY * foot.mass])
     f = -np.asarray(force, dtype=float) - g_foot
-    moment = -np.asarray(torque, dtype=float) - np.cross(foot.com, g_foot)
+    c = foot.com
+    moment = -np.asarray(torque, dtype=float) - np.array(
+        (c[1] * g_foot[2] - c[2] * g_foot[1], c[2] * g_foot[0] - c[0] * g_foot[2], c[0] * g_foot[1] - c[1] * g_foot[0]))
     world = foot_to_world @ f
     if world[2] < MIN_COP_FORCE_N or f[2] <= 0.0:
         return world, None
