@@ -23,7 +23,7 @@ from pushlab.robot import JOINT_NAMES, NUM_JOINTS
 from pushlab.state import JointCommand, SensorReadings
 from pushlab.transport import codec
 from pushlab.transport.fields import MAX_ITEMS, Row, is_nums, is_vectors, table
-from pushlab.vocabulary import Clock, PushMode, Region, Strategy, StrategySet
+from pushlab.vocabulary import Clock, PushMode, Region, SensorProfile, Strategy, StrategySet
 from pushlab.world.pushes import LEVEL_NAMES
 from pushlab.world.truth import GroundTruth
 
@@ -212,6 +212,7 @@ def _member_of(values) -> Any:
 VOCABULARY = {
     "Strategy": _member_of(Strategy), "StrategySet": _member_of(StrategySet), "Region": _member_of(Region),
     "Clock": _member_of(Clock), "PushMode": _member_of(PushMode), "PushLevelName": _member_of(LEVEL_NAMES),
+    "SensorProfile": _member_of(SensorProfile),
     "EndReason": lambda v: type(v) is str and v in _END_REASONS,
 }
 
@@ -361,6 +362,8 @@ class EpisodeMsg:
     zmp_tracking_rms_m: float | None
     pushes: list[PushOutcome]
     trajectory_sha256: str
+    sensors: SensorProfile | None = None
+    estimation: dict | None = None  # the estimate's RMS errors against ground truth
     episode_id: str | None = None
     end_reason: EndReason | None = None
     clock: Clock | None = None
