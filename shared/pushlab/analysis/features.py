@@ -1,18 +1,21 @@
 """Features of an episode for the paper's classifications (gait, push level, ZMP region).
 
-Only what the robot senses is read: the per-tick arrays of a dataset row (joint angles and
-velocities, measured ZMP and its region, COM, capture point, pelvis accelerometer and gyro) and,
-for the push and region tasks, what it was commanded (``gait``, ``speed``). Labels and the true
-push parameters are never read; the push instant is detected from the accelerometer.
+Only what the robot senses and estimates is read: the per-tick arrays of a dataset row (encoder
+angles and velocities, the ZMP from the ankle force/torque sensors, the estimated COM, COM
+velocity and capture point, pelvis accelerometer and gyro: ``dataset.schema`` fills them from
+the log's sensor and estimate columns, never from ground truth) and, for the push and region
+tasks, what it was commanded (``gait``, ``speed``). Labels and the true push parameters are never
+read; the push instant is detected from the estimated COM velocity. The per-tick ZMP region is
+the label's source (ground truth) and no feature reads it.
 
 - gait: per classified joint (hip pitch, knee, ankle pitch, both legs) mean, range, std and peak
   velocity over the walking part (first to last single-support tick), plus COM height.
-- push / region: the push tick ``t0`` is the largest one-tick forward gain of the sensed COM
+- push / region: the push tick ``t0`` is the largest one-tick forward gain of the estimated COM
   velocity before any fall (pushes come from behind, as in the paper);
   over ``[t0, t0 + POST_PUSH_S]`` per joint range, mean, peak deviation from the unpushed gait
   (the same joint one gait cycle earlier), peak velocity and settling time; the impact's COM
-  velocity change, ZMP excursion from its reference, region dwell fractions, accelerometer and
-  gyro peaks, capture-point margin, COM velocity jump and drop; commanded gait and speed.
+  velocity change, ZMP excursion from its reference, accelerometer and gyro peaks,
+  capture-point margin, COM velocity jump and drop; commanded gait and speed.
 """
 
 from __future__ import annotations
@@ -25,14 +28,14 @@ import numpy as np
 
 from pushlab.config import GAIT_NAMES, GAITS
 from pushlab.robot import CLASSIFIED_JOINTS
-from pushlab.vocabulary import Region, Support
+from pushlab.vocabulary import Support
 
 TASKS: tuple[str, ...] = ("gait", "push", "region")
 #: The dataset column each task predicts.
 TASK_LABEL: dict[str, str] = {"gait": "gait", "push": "push_level", "region": "region"}
 MIN_TICKS = 20
 POST_PUSH_S = 1.5
-#: The window after the push over which the region label and the dwell features are counted.
+#: The window after the push over which the region label is counted.
 REGION_WINDOW_S = 1.0
 SETTLE_THRESHOLD_RAD = 0.05
 DETECT_AFTER_S = 0.5
@@ -203,7 +206,6 @@ _PUSH_JOINT_STATS = ("range", "mean", "peak_dev", "peak_vel", "settle_s")
 PUSH_FEATURES: tuple[str, ...] = (
     *(f"{j}_{s}" for j in CLASSIFIED_JOINTS for s in _PUSH_JOINT_STATS),
     "zmp_excursion",
-    *(f"dwell_{r}" for r in Region),
     "impact_dv",
     "accel_peak",
     "accel_peak_dev",
@@ -272,8 +274,6 @@ def push_features(ep: Episode) -> np.ndarray:
         [np.ptp(q, 0), q.mean(0), dev.max(0), np.abs(qd).max(0), settle], axis=1
     ).ravel()
     zerr = np.linalg.norm(ep.zmp[w] - ep.zmp_ref[w], axis=1)
-    wr = ep.region[(ep.t >= ep.t[k0]) & (ep.t <= ep.t[k0] + REGION_WINDOW_S)]
-    dwell = [float(np.mean(wr == r)) for r in Region]
     acc_dev = np.linalg.norm(ep.accel[w, :2] - _delayed(ep.accel[:, :2], lag)[w], axis=1)
     vel_jump = np.linalg.norm(ep.com_vel[w, :2] - _delayed(ep.com_vel[:, :2], lag)[w], axis=1)
     z_before = _delayed(ep.com[:, 2], lag)[w]
@@ -281,7 +281,6 @@ def push_features(ep: Episode) -> np.ndarray:
     kb, ka = max(0, k0 - 1), min(len(ep.t) - 1, k0 + IMPACT_TICKS)
     extra = [
         _nanmax(zerr),
-        *dwell,
         float(np.linalg.norm(ep.com_vel[ka, :2] - ep.com_vel[kb, :2])),
         float(np.linalg.norm(ep.accel[w, :2], axis=1).max()),
         float(acc_dev.max()),

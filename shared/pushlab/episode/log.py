@@ -13,6 +13,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from pushlab.config import GRAVITY
 from pushlab.episode.config import EpisodeConfig
 from pushlab.state import JointCommand, SensorReadings
 from pushlab.vocabulary import RECOVERY_STRATEGIES, Strategy, StrategySet, Support
@@ -26,6 +27,15 @@ NO_STRATEGY = StrategySet.NONE
 _RANKED: frozenset[str] = frozenset({Strategy.WALK, *RECOVERY_STRATEGIES})
 _NAN2 = (math.nan, math.nan)
 _NAN3 = (math.nan, math.nan, math.nan)
+
+
+def _capture_point(cmd: JointCommand | None) -> list[float]:
+    """The capture point of the controller's estimate, ``c + c' / omega`` with ``omega = sqrt(g / z)``."""
+    if cmd is None:
+        return list(_NAN2)
+    (x, y, z), (vx, vy, _) = cmd.est_com, cmd.est_com_vel
+    w = math.sqrt(GRAVITY / z) if z > 0.0 else math.inf
+    return [x + vx / w, y + vy / w]
 
 
 def _nan_if_none(x: float | None) -> float:
@@ -56,10 +66,12 @@ class LogRow:
     foot_force: list[float]
     zmp: list[float]
     enc_q: list[float]
+    enc_qd: list[float]
     est_com: list[float]
     est_com_vel: list[float]
     est_zmp: list[float]
     est_foot_force: list[float]
+    est_capture_point: list[float]
     zmp_ref: list[float]
     capture_point: list[float]
     margin: float
@@ -88,10 +100,12 @@ class LogRow:
             foot_force=state.foot_force,
             zmp=state.zmp if state.zmp is not None else list(_NAN2),
             enc_q=readings.q,
+            enc_qd=readings.qd,
             est_com=answer.est_com if answer is not None else list(_NAN3),
             est_com_vel=answer.est_com_vel if answer is not None else list(_NAN3),
             est_zmp=answer.est_zmp if answer is not None and answer.est_zmp is not None else list(_NAN2),
             est_foot_force=answer.est_foot_force if answer is not None else list(_NAN2),
+            est_capture_point=_capture_point(answer),
             zmp_ref=cmd.zmp_ref if cmd is not None else list(_NAN2),
             capture_point=meas.capture_point,
             margin=_nan_if_none(meas.margin),

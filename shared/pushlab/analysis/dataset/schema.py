@@ -15,23 +15,26 @@ from pushlab.robot import CLASSIFIED_JOINTS, joint_index
 
 SCHEMA_VERSION = 1
 
-#: Float per-tick columns: name -> (log key, column index or None for 1-D arrays).
+#: Float per-tick columns: name -> (log key, column index or None for 1-D arrays). Every one is
+#: what the robot knows: the encoders, the IMU, the controller's estimate (COM, its velocity, the
+#: capture point, the ZMP from the ankle F/T sensors) and its own ZMP reference; never the
+#: simulator's ground truth (the log's unprefixed ``q``, ``com``, ``zmp``, ...).
 FLOAT_TICK_COLUMNS: dict[str, tuple[str, int | None]] = {"t": ("t", None)}
 for _j in CLASSIFIED_JOINTS:
-    FLOAT_TICK_COLUMNS[_j] = ("q", joint_index(_j))
+    FLOAT_TICK_COLUMNS[_j] = ("enc_q", joint_index(_j))
 for _j in CLASSIFIED_JOINTS:
-    FLOAT_TICK_COLUMNS[f"{_j}_vel"] = ("qd", joint_index(_j))
-for _key, _axes in (
-    ("zmp", "xy"),
-    ("zmp_ref", "xy"),
-    ("com", "xyz"),
-    ("com_vel", "xyz"),
-    ("capture_point", "xy"),
-    ("accel", "xyz"),
-    ("gyro", "xyz"),
+    FLOAT_TICK_COLUMNS[f"{_j}_vel"] = ("enc_qd", joint_index(_j))
+for _name, _key, _axes in (
+    ("zmp", "est_zmp", "xy"),
+    ("zmp_ref", "zmp_ref", "xy"),
+    ("com", "est_com", "xyz"),
+    ("com_vel", "est_com_vel", "xyz"),
+    ("capture_point", "est_capture_point", "xy"),
+    ("accel", "accel", "xyz"),
+    ("gyro", "gyro", "xyz"),
 ):
     for _i, _a in enumerate(_axes):
-        FLOAT_TICK_COLUMNS[f"{_key}_{_a}"] = (_key, _i)
+        FLOAT_TICK_COLUMNS[f"{_name}_{_a}"] = (_key, _i)
 
 #: String per-tick columns: name -> log key.
 STR_TICK_COLUMNS: dict[str, str] = {
@@ -64,13 +67,17 @@ COMMANDED_COLUMNS: tuple[str, ...] = ("gait", "speed")
 
 
 def tick_columns_from_log(log: dict[str, np.ndarray]) -> dict[str, Any]:
-    """The per-tick columns of a row, from an episode log (``EpisodeResult.log``)."""
+    """The per-tick columns of a row, from an episode log (``EpisodeResult.log``).
+
+    The ticks the controller estimated: the last row of a log, which no command answered, has
+    no estimate and is left out."""
+    n = int(np.sum(np.all(np.isfinite(np.asarray(log["est_com"], dtype=float)), axis=1)))
     out: dict[str, Any] = {}
     for name, (key, idx) in FLOAT_TICK_COLUMNS.items():
-        a = np.asarray(log[key], dtype=float)
+        a = np.asarray(log[key], dtype=float)[:n]
         out[name] = a if idx is None else a[:, idx]
     for name, key in STR_TICK_COLUMNS.items():
-        out[name] = [str(s) for s in log[key]] if key in log else [""] * len(out["t"])
+        out[name] = [str(s) for s in log[key][:n]] if key in log else [""] * n
     return out
 
 

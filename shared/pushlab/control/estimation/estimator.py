@@ -76,7 +76,7 @@ class StateEstimator:
         self.odometry: LegOdometry | None = None
 
     def update(self, r: SensorReadings) -> Estimate:
-        accel, gyro = np.asarray(r.accel, dtype=float), np.asarray(r.gyro, dtype=float)
+        accel = np.asarray(r.accel, dtype=float)
         self.kin.update(r.q, r.qd)
         acc_world = np.zeros(3)
         first = self.odometry is None
