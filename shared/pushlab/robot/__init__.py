@@ -27,6 +27,9 @@ CLASSIFIED_JOINTS: tuple[str, ...] = tuple(
 )
 ROOT_BODY = "trunk"
 TRUNK_GEOMS: tuple[str, ...] = ("pelvis", "torso", "head")
+#: The massless cylinder around the torso that the ball hits (its round section makes the contact
+#: normal lie along the push at every angle).
+BUMPER_GEOM = "bumper"
 BALL_BODY = "ball"
 FLOOR_GEOM = "floor"
 SOLE_GEOMS: dict[str, str] = {leg: f"{leg}_sole" for leg in LEGS}

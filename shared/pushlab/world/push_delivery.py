@@ -32,8 +32,6 @@ from pushlab.world.pushes import PushRecord, PushSpec
 
 #: Where the ball waits between pushes (below the floor, out of every contact).
 BALL_PARK = np.array([0.0, 0.0, -5.0])
-#: The trunk geom the ball hits (``biped.xml``): a vertical cylinder about the trunk's axis.
-BUMPER_GEOM = "bumper"
 
 
 @dataclass
@@ -61,7 +59,7 @@ class PushDelivery:
         self.ball_qadr = model.joint(robot.BALL_BODY).qposadr[0]
         self.ball_vadr = model.joint(robot.BALL_BODY).dofadr[0]
         self.ball_geom = model.geom(robot.BALL_BODY).id
-        self.bumper = model.geom(BUMPER_GEOM).id
+        self.bumper = model.geom(robot.BUMPER_GEOM).id
         self.pending: list[PushSpec] = []
         self.delivered: list[PushRecord] = []
         self.active: ActivePush | None = None
@@ -191,4 +189,4 @@ class PushDelivery:
         self.active = None
 
 
-__all__ = ["BALL_PARK", "BUMPER_GEOM", "ActivePush", "PushDelivery"]
+__all__ = ["BALL_PARK", "ActivePush", "PushDelivery"]

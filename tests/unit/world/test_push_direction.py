@@ -13,7 +13,6 @@ import pytest
 from pushlab import robot
 from pushlab.config import PUSH_LEVELS
 from pushlab.vocabulary import PushMode
-from pushlab.world.push_delivery import BUMPER_GEOM
 from pushlab.world.pushes import PushSpec, nominal_impulse_ns
 
 ANGLES = tuple(range(0, 360, 15))
@@ -61,13 +60,13 @@ def test_the_heading_frame_impulse_of_an_exact_push_is_its_impulse_at_its_angle(
 def test_the_bumper_adds_no_mass_or_inertia_and_is_the_only_torso_geom_the_ball_hits():
     with open(robot.model_xml_path()) as f:
         xml = f.read()
-    without = re.sub(rf'<geom name="{BUMPER_GEOM}"[^>]*/>', "", xml)
+    without = re.sub(rf'<geom name="{robot.BUMPER_GEOM}"[^>]*/>', "", xml)
     assert without != xml
     m, ref = robot.load_model(), mujoco.MjModel.from_xml_string(without)
     trunk = m.body(robot.ROOT_BODY).id
     for field in ("body_mass", "body_inertia", "body_ipos", "body_iquat", "body_subtreemass"):
         assert np.array_equal(getattr(m, field)[trunk], getattr(ref, field)[trunk]), field
-    ball, bumper, torso = m.geom(robot.BALL_BODY), m.geom(BUMPER_GEOM), m.geom("torso")
+    ball, bumper, torso = m.geom(robot.BALL_BODY), m.geom(robot.BUMPER_GEOM), m.geom("torso")
     assert bumper.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER and np.allclose(bumper.pos[:2], 0.0)
     assert np.allclose(m.body_ipos[trunk][:2], 0.0)  # the trunk's COM is on the bumper's axis
     assert bumper.contype[0] & ball.conaffinity[0] and not torso.contype[0] & ball.conaffinity[0]
