@@ -9,7 +9,7 @@ import sys
 
 from pushlab.config import CONTROL_HZ, DEFAULT_GAIT, GAIT_NAMES, PUSH_LEVEL_NAMES
 from pushlab.episode.config import EpisodeConfig
-from pushlab.vocabulary import PushMode, StrategySet
+from pushlab.vocabulary import PushMode, SensorProfile, StrategySet
 from pushlab.world.pushes import PushSpec
 
 #: ``LEVEL@T[:ANGLE]`` or ``IMPULSE_NS Ns@T[:ANGLE]`` (seconds, degrees; 0 = forward).
@@ -19,6 +19,13 @@ PUSH_RE = re.compile(
 )
 PUSH_FORMS = "LEVEL@T_SECONDS[:ANGLE_DEG] or IMPULSE_NSNs@T_SECONDS[:ANGLE_DEG]"
 STRATEGY_SET_NAMES: tuple[str, ...] = tuple(s.value for s in StrategySet)
+SENSOR_PROFILE_NAMES: tuple[str, ...] = tuple(s.value for s in SensorProfile)
+
+
+def add_sensors_argument(p: argparse.ArgumentParser) -> None:
+    """``--sensors ideal|realistic`` (default realistic): how the robot's sensors read the plant."""
+    p.add_argument("--sensors", choices=SENSOR_PROFILE_NAMES, default=str(EpisodeConfig.sensors),
+                   help="sensor profile: realistic (noise, bias, latency; default) or ideal (exact readings)")
 
 
 def parse_push(text: str) -> PushSpec:
@@ -49,6 +56,7 @@ def add_episode_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=EpisodeConfig.seed)
     p.add_argument("--control-hz", type=int, default=CONTROL_HZ)
     p.add_argument("--strategies", choices=STRATEGY_SET_NAMES, default=StrategySet.ANKLE_HIP_STEP.value)
+    add_sensors_argument(p)
 
 
 def register(sub, serve_sub) -> None:  # noqa: ARG001
@@ -64,6 +72,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     b.add_argument("--direction", type=float, default=0.0, metavar="ANGLE_DEG", help="0 = from behind")
     b.add_argument("--phases", type=int, default=8)
     b.add_argument("--workers", type=int, default=2)
+    add_sensors_argument(b)
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=_boundary)
     c = sub.add_parser("compare-strategy-choice",
@@ -84,6 +93,7 @@ def config_from_args(args: argparse.Namespace) -> EpisodeConfig:
         control_hz=args.control_hz,
         pushes=list(args.push),
         strategies=args.strategies,
+        sensors=args.sensors,
     )
 
 
@@ -129,6 +139,10 @@ def format_summary(s: dict) -> str:
         f"ZMP in the safe region {100 * s['zmp_in_support_ratio']:.1f} % of ticks, "
         f"tracking RMS {1000 * (s['zmp_tracking_rms_m'] or 0):.1f} mm",
     ]
+    est = s.get("estimation") or {}
+    if est.get("com_vel_rms_mps") is not None:
+        lines.append(f"{s.get('sensors', '?')} sensors: estimate RMS COM velocity {est['com_vel_rms_mps']:.4f} m/s, "
+                     f"tilt {est['tilt_rms_rad']:.4f} rad, orientation {est['orientation_rms_rad']:.4f} rad")
     for p in s["pushes"]:
         extra = ""
         if "strategy" in p:
@@ -147,11 +161,12 @@ def _boundary(args: argparse.Namespace) -> int:
     if args.phases < 1:
         print("pushlab boundary: --phases must be >= 1", file=sys.stderr)
         return 2
-    result = boundary(args.gait, args.direction, args.phases, args.workers)
+    result = boundary(args.gait, args.direction, args.phases, args.workers, args.sensors)
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f"gait {result['gait']}, push at {result['direction_deg']:.0f} deg, {result['phases']} phases (COM dv, m/s)")
+    print(f"gait {result['gait']}, push at {result['direction_deg']:.0f} deg, {result['phases']} phases, "
+          f"{result['sensors']} sensors (COM dv, m/s)")
     print("analytic (walking, min over phases): " + ", ".join(f"{k} {v:.3f}" for k, v in result["analytic"].items()))
     print("measured (min over phases):          " + ", ".join(f"{k} {v:.3f}" for k, v in result["measured"].items()))
     for level, cal in result["levels"].items():

@@ -1,8 +1,9 @@
 """In-process episode benchmark: real-time factor and the per-tick cost split (prints one JSON object).
 
 Run: ``python -m tests.bench.bench_walking``. Splits a control tick into physics (``mj_step`` of
-one control period), control (``WalkingController.step``) and measurement (sensing, ZMP, support
-polygon, region, log). No timing is asserted anywhere; this only measures.
+one control period, with the sensors' sampling at every physics step), control
+(``WalkingController.step``, its estimator included) and measurement (the sensors' readings,
+ground truth, ZMP, support polygon, region, log). No timing is asserted anywhere; this only measures.
 """
 
 from __future__ import annotations
@@ -21,20 +22,22 @@ from pushlab.episode.runner import Episode, EpisodeConfig, run_episode
 
 def split(cfg: EpisodeConfig) -> dict:
     ep = Episode(cfg)
-    w, c, logger, state = ep.world, ep.controller, ep.logger, ep.state
+    w, c, logger, state = ep.world, ep.controller, ep.plant.logger, ep.state
     t_ctl = t_phys = t_meas = 0.0
     n = 0
     finished = False
+    prev = None  # the command that produced ``state``
     while not finished:
         a = time.perf_counter()
         cmd = c.step(state)
         b = time.perf_counter()
-        w.advance(cmd)
+        logger.record(w.truth(), state, prev, w.measure(), cmd)  # the row of the state ``cmd`` answers
         d = time.perf_counter()
-        state = w.sense()
-        logger.record(state, cmd, w.measure())
+        w.advance(cmd)
         e = time.perf_counter()
-        t_ctl, t_phys, t_meas, n = t_ctl + b - a, t_phys + d - b, t_meas + e - d, n + 1
+        state, prev = w.sense(), cmd
+        f = time.perf_counter()
+        t_ctl, t_phys, t_meas, n = t_ctl + b - a, t_phys + e - d, t_meas + (d - b) + (f - e), n + 1
         finished = w.fallen or cmd.done
     total = t_ctl + t_phys + t_meas
     return {

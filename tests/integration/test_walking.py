@@ -95,7 +95,7 @@ def test_contact_forces_add_up_to_the_weight_when_standing():
     ep = Episode(EpisodeConfig(steps=0))
     for _ in range(200):
         ep.tick()
-    total = sum(ep.state.foot_force)
+    total = sum(ep.plant.truth.foot_force)  # ground truth: the plant's contact forces
     assert total == pytest.approx(ep.world.geo.mass * 9.81, rel=0.02)
     assert isinstance(ep.world.model, mujoco.MjModel)
 

@@ -19,10 +19,16 @@ pytestmark = pytest.mark.timeout(180)
 R = "r1"
 PUSHED = {"gait": "normal", "steps": 4, "seed": 1, "pushes": [{"level": "medium", "time_s": 1.5, "angle_deg": 10}]}
 PUSHED_ARGS = ("--gait", "normal", "--steps", "4", "--seed", "1", "--push", "medium@1.5:10")
-STATE_FIELDS = {"seq", "t", "q", "qd", "base_pos", "base_quat", "base_linvel", "base_angvel", "accel", "gyro",
-                "com", "com_vel", "foot_force", "foot_pos", "foot_yaw", "zmp", "foot_cop"}
+#: ``state``: the sensors' readings, all the controller gets.
+STATE_FIELDS = {"seq", "t", "q", "qd", "accel", "gyro", "ankle_force", "ankle_torque"}
+#: ``truth``: the plant's ground truth, for the recorder and the evaluation.
+TRUTH_FIELDS = {"seq", "t", "q", "qd", "base_pos", "base_quat", "base_linvel", "base_angvel", "com", "com_vel",
+                "foot_force", "foot_pos", "foot_yaw", "zmp", "foot_cop"}
+#: The controller's estimate, carried by every command as telemetry.
+ESTIMATE_FIELDS = {"est_base_pos", "est_base_quat", "est_base_linvel", "est_com", "est_com_vel", "est_zmp",
+                   "est_foot_force"}
 WALK_FIELDS = {"fell", "steps_completed", "sim_time_s", "wall_time_s", "distance_m", "zmp_in_support_ratio",
-               "zmp_margin_min_m", "zmp_tracking_rms_m", "pushes", "trajectory_sha256"}
+               "zmp_margin_min_m", "zmp_tracking_rms_m", "pushes", "trajectory_sha256", "sensors", "estimation"}
 
 
 @pytest.fixture(scope="module")
@@ -83,16 +89,29 @@ def test_lockstep_pushed_episode_matches_in_process_and_streams_are_documented(s
     assert summary["clock"] == "lockstep" and summary["deadline_misses"] == 0
     assert summary["end_reason"] == "done" and summary["handovers"] == 0
     assert summary["pushes"] and summary["pushes"][0]["level"] == "medium"
+    assert summary["sensors"] == "realistic"  # the default everywhere, the sim worker's too
+    assert 0 < summary["estimation"]["com_vel_rms_mps"] < 0.1 and summary["estimation"]["tilt_rms_rad"] < 0.05
 
     ticks = round(summary["sim_time_s"] * 200)
     states = of_episode(col, "state", ep)
     assert [s["seq"] for s in states] == list(range(ticks))  # one state per tick, in order
     for s in states[:: max(1, len(states) // 20)]:
         assert set(s) >= STATE_FIELDS and s["schema"] == "pushlab.state/1" and s["robot"] == R
+        assert not set(s) & (TRUTH_FIELDS - STATE_FIELDS)  # no ground truth reaches the controller
         assert len(s["q"]) == 12 and math.isclose(s["t"], s["seq"] / 200, abs_tol=1e-9)
+        assert len(s["accel"]) == len(s["gyro"]) == 5 and all(len(a) == 3 for a in s["accel"])  # 1 kHz IMU
+        assert [len(f) for f in s["ankle_force"]] == [len(f) for f in s["ankle_torque"]] == [3, 3]
     commands = [m.obj for m in col.on("command") if m.obj and m.obj.get("episode") == ep]
     assert sorted(c["seq"] for c in commands) == list(range(ticks))  # each state answered once
     assert all(len(c["q_des"]) == 12 and c["schema"] == "pushlab.command/1" for c in commands)
+    assert all(set(c) >= ESTIMATE_FIELDS and len(c["est_base_quat"]) == 4 for c in commands)
+
+    truths = of_episode(col, "truth", ep)
+    assert [t["seq"] for t in truths] == list(range(ticks + 1))  # every tick, the final one too
+    assert all(set(t) >= TRUTH_FIELDS and t["schema"] == "pushlab.truth/1" and t["robot"] == R for t in truths)
+    by_seq = {t["seq"]: t for t in truths}
+    est_err = [math.dist(c["est_com"], by_seq[c["seq"]]["com"]) for c in commands]
+    assert max(est_err) < 0.02  # the controller's estimate follows the truth it never saw
 
     joints = of_episode(col, "joints", ep)
     assert [j["seq"] for j in joints] == list(range(ticks + 1))
@@ -102,6 +121,7 @@ def test_lockstep_pushed_episode_matches_in_process_and_streams_are_documented(s
     assert [z["seq"] for z in zmp] == list(range(ticks + 1))
     for z in zmp[::50]:
         assert {"zmp", "zmp_ref", "support_polygon", "region", "margin", "capture_point", "com"} <= set(z)
+        assert z["com"] == by_seq[z["seq"]]["com"]  # the measurement is of the plant's truth
     bodies = of_episode(col, "bodies", ep)
     assert len(bodies) == ticks // 4 + 1  # 50 Hz of sim time at 200 Hz control
     pose = bodies[0]["bodies"]["trunk"]
@@ -173,7 +193,8 @@ def test_garbage_on_every_key_changes_nothing(stack, reference):
     st, session, col = stack
     ep = start(session, R, {**PUSHED, "clock": "lockstep"})
     col.wait_for(lambda m: m.key.endswith("/state") and m.obj.get("episode") == ep and m.obj["seq"] >= 50, 30)
-    streams = ["state", "joints", "zmp", "push", "command", "strategy", "episode", "status", "bodies", "model"]
+    streams = ["state", "truth", "joints", "zmp", "push", "command", "strategy", "episode", "status", "bodies",
+               "model"]
     garbage = [b"\x00\xffnot json", b"[1, 2, 3]", b'"a string"', b"{}", b'{"schema": 7}']
     sent = 0
     for stream in streams:
@@ -225,10 +246,54 @@ def test_start_while_running_is_refused_and_stop_ends_the_episode(stack):
     assert ok and body["reset"] is True
 
 
+def test_each_sensor_profile_gives_the_in_process_trajectory_and_seeds_draw_other_noise(stack):
+    """Lockstep over Zenoh equals in-process, bit for bit, with realistic and with ideal sensing;
+    under realistic sensing another seed is another noise draw, so another trajectory."""
+    _, session, col = stack
+    hashes = {}
+    for sensors, seed in (("realistic", 4), ("realistic", 5), ("ideal", 4)):
+        ref = walk_in_process("--steps", "2", "--seed", str(seed), "--sensors", sensors)
+        ep = start(session, R, {"gait": "normal", "steps": 2, "seed": seed, "sensors": sensors})
+        summary = episode_of(col, R, ep)
+        assert summary["sensors"] == ref["sensors"] == sensors and summary["end_reason"] == "done"
+        assert summary["trajectory_sha256"] == ref["trajectory_sha256"], (sensors, seed)
+        assert summary["estimation"] == ref["estimation"], (sensors, seed)
+        hashes[sensors, seed] = summary["trajectory_sha256"]
+    assert hashes["realistic", 4] != hashes["realistic", 5]
+    assert hashes["realistic", 4] != hashes["ideal", 4]
+
+
+def test_the_sim_workers_sensors_option_is_the_default_of_its_episodes(tmp_path):
+    st = Stack(str(tmp_path))
+    try:
+        st.router()
+        sim = st.sim("r2", "--sensors", "ideal")
+        ctl = st.controller("controller-r2", "--robot", "r2")
+        sim.ready()
+        ctl.ready()
+        with zenoh.open(client_config(st.port)) as session:
+            col = Collector()
+            sub = session.declare_subscriber("pushlab/r2/episode", col)
+            wait_token(session, "pushlab/@live/sim/r2")
+            wait_token(session, "pushlab/@live/controller/**")
+            named = start(session, "r2", {"gait": "normal", "steps": 0, "sensors": "realistic"})
+            assert episode_of(col, "r2", named, timeout=30)["sensors"] == "realistic"  # the request decides
+            unnamed = start(session, "r2", {"gait": "normal", "steps": 0})
+            assert episode_of(col, "r2", unnamed, timeout=30)["sensors"] == "ideal"  # else the worker's option
+            sub.undeclare()
+    finally:
+        codes = st.close()
+    assert set(codes.values()) == {0}, codes
+
+
 def test_walk_via_zenoh_cli_gives_the_in_process_episode():
     via = walk_in_process("--steps", "2", "--seed", "3", "--push", "low@0.8", "--via-zenoh")
     ref = walk_in_process("--steps", "2", "--seed", "3", "--push", "low@0.8")
-    assert via["trajectory_sha256"] == ref["trajectory_sha256"]
+    assert via["trajectory_sha256"] == ref["trajectory_sha256"] and via["sensors"] == "realistic"
+    ideal = walk_in_process("--steps", "2", "--seed", "3", "--sensors", "ideal", "--via-zenoh")
+    assert ideal["sensors"] == "ideal"
+    assert ideal["trajectory_sha256"] == walk_in_process("--steps", "2", "--seed", "3", "--sensors", "ideal")[
+        "trajectory_sha256"]
     assert via["clock"] == "lockstep" and via["end_reason"] in ("done", "fell") and "schema" not in via
 
 

@@ -1,31 +1,32 @@
 """Controller dispatch without Zenoh: one core per (robot, episode, segment), idempotent resends,
-frame shift for resumed segments, drops counted by reason."""
+body-frame readings passed through and the plan mapped back to the world for resumed segments,
+drops counted by reason."""
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from pushlab.controller.dispatch import CORES_PER_ROBOT, Dispatcher
-from pushlab.controller.frames import shift_state, unshift_command
-from pushlab.state import JointCommand, RobotState
+from pushlab.controller.frames import unshift_command
+from pushlab.state import JointCommand, SensorReadings
 from pushlab.transport import messages as m
 
+#: Where FakeCore puts its COM and estimate, in its own (segment) frame.
+SEG_COM = [0.0, 0.01, 0.55]
 
-def _state(seq=0, x=0.0) -> RobotState:
+
+def _state(seq=0) -> SensorReadings:
     z3 = [0.0, 0.0, 0.0]
-    return RobotState(
-        seq=seq, t=seq * 0.005, q=[0.1] * 12, qd=[0.0] * 12, base_pos=[x, 0.0, 0.6],
-        base_quat=[1.0, 0.0, 0.0, 0.0], base_linvel=z3, base_angvel=z3, accel=[0.0, 0.0, 9.81], gyro=z3,
-        com=[x, 0.01, 0.55], com_vel=z3, foot_force=[100.0, 100.0],
-        foot_pos=[[x, 0.09, 0.0], [x, -0.09, 0.0]], foot_yaw=[0.0, 0.0], zmp=[x, 0.0],
-        foot_cop=[[x, 0.09], None],
-    )
+    return SensorReadings(seq=seq, t=seq * 0.005, q=[0.1] * 12, qd=[0.0] * 12, accel=[[0.0, 0.0, 9.81]] * 5,
+                          gyro=[z3] * 5, ankle_force=[[1.0, 0.0, 150.0], [0.0, -1.0, 150.0]],
+                          ankle_torque=[[0.0, 0.5, 0.0], z3])
 
 
 class FakeCore:
-    """Counts its steps; echoes what it saw in the command so tests can check the frame."""
+    """Counts its steps, keeps the readings it saw; plans and estimates in its own frame."""
 
     built = 0
 
@@ -35,20 +36,23 @@ class FakeCore:
         FakeCore.built += 1
         self.steps = 0
         self.config = config
+        self.seen: list[SensorReadings] = []
 
-    def step(self, s: RobotState) -> JointCommand:
+    def step(self, s: SensorReadings) -> JointCommand:
         if s.q[0] > 10:
             raise RuntimeError("core exploded")
         self.steps += 1
+        self.seen.append(s)
         return JointCommand(
             seq=s.seq, q_des=list(s.q), qd_des=[0.0] * 12, kp=[100.0] * 12, kd=[1.0] * 12,
-            tau_ff=[0.0] * 12, zmp_ref=[s.com[0], s.com[1]], com_ref=list(s.com),
-            steps_completed=self.steps,
+            tau_ff=[0.0] * 12, zmp_ref=SEG_COM[:2], com_ref=list(SEG_COM), steps_completed=self.steps,
+            est_base_pos=[0.0, 0.0, 0.6], est_com=list(SEG_COM), est_com_vel=[0.3, 0.0, 0.0],
+            est_base_linvel=[0.3, 0.0, 0.0], est_zmp=SEG_COM[:2], est_foot_force=[150.0, 150.0],
         )
 
 
-def _send(d: Dispatcher, robot="r1", episode="e1", seq=0, segment=0, origin=None, config=None, **kw):
-    s = _state(seq, **kw)
+def _send(d: Dispatcher, robot="r1", episode="e1", seq=0, segment=0, origin=None, config=None):
+    s = _state(seq)
     raw = m.encode_state(robot, episode, config or {"gait": "normal"}, s, segment, origin)
     return d.on_state(f"pushlab/{robot}/state", raw)
 
@@ -90,42 +94,46 @@ def test_an_older_segment_is_stale_and_stray_episodes_do_not_evict_the_live_one(
     assert m.decode_command(raw).command.steps_completed == 2  # the same core went on
 
 
-def test_resumed_segment_sees_its_own_frame():
+def test_resumed_segment_gets_the_readings_as_sent_and_answers_in_the_world():
     d = Dispatcher(None, FakeCore)
-    _, raw = _send(d, segment=1, origin=[1.5, -0.25, 0.0], x=1.5, seq=7)
+    _, raw = _send(d, segment=1, origin=[1.5, -0.25, 0.0], seq=7)
     cmd = m.decode_command(raw).command
     core = next(iter(d.cores["r1"].values())).core
-    assert core.steps == 1
-    # the core saw x = 0 (shifted), the command is back in the world frame
-    assert cmd.com_ref[0] == 1.5 and cmd.zmp_ref == pytest.approx([1.5, 0.01])
+    assert core.steps == 1 and core.seen == [_state(7)]  # body-frame readings: nothing to shift
+    assert cmd.com_ref == pytest.approx([1.5, -0.24, 0.55]) and cmd.zmp_ref == pytest.approx([1.5, -0.24])
+    assert cmd.est_com == pytest.approx([1.5, -0.24, 0.55]) and cmd.est_zmp == pytest.approx([1.5, -0.24])
+    assert cmd.est_base_pos == pytest.approx([1.5, -0.25, 0.6]) and cmd.est_com_vel == [0.3, 0.0, 0.0]
 
 
-def test_frames_rotate_a_turned_robot_back_to_heading_x():
-    yaw = 0.8
-    s = _state(x=1.0)
+def test_segment_zero_is_passed_through_untouched():
+    d = Dispatcher(None, FakeCore)
+    cmd = m.decode_command(_send(d, seq=3)[1]).command
+    assert cmd == replace(FakeCore({}).step(_state(3)), steps_completed=1)
+
+
+def _rot(q) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def test_frames_rotate_a_turned_segment_back_to_the_world():
+    yaw, pitch = 0.8, 0.05
     c, sn = math.cos(yaw), math.sin(yaw)
-    s.base_quat = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
-    s.foot_yaw = [yaw, yaw]
-    s.foot_pos = [[1.0 - 0.09 * sn, 0.09 * c, 0.0], [1.0 + 0.09 * sn, -0.09 * c, 0.0]]
-    s.com_vel = [0.3 * c, 0.3 * sn, 0.0]
-    sh = shift_state(s, [1.0, 0.0, yaw])
-    assert sh.base_quat == pytest.approx([1.0, 0.0, 0.0, 0.0], abs=1e-12)
-    assert sh.foot_yaw == pytest.approx([0.0, 0.0])
-    assert sh.foot_pos[0] == pytest.approx([0.0, 0.09, 0.0], abs=1e-12)
-    assert sh.com_vel == pytest.approx([0.3, 0.0, 0.0], abs=1e-12)
-    cmd = FakeCore({}).step(sh)
-    assert unshift_command(cmd, [1.0, 0.0, yaw]).com_ref == pytest.approx(s.com)
-
-
-def test_frames_round_trip():
-    s = _state(x=2.0)
-    sh = shift_state(s, [2.0, 0.5, 0.0])
-    assert sh.base_pos[:2] == [0.0, -0.5] and sh.foot_pos[1][:2] == [0.0, -0.59]
-    assert sh.zmp == [0.0, -0.5] and sh.foot_cop[0] == [0.0, 0.09 - 0.5] and sh.foot_cop[1] is None
-    assert sh.q == s.q and sh.com[2] == s.com[2]
-    c = FakeCore({}).step(sh)
-    back = unshift_command(c, [2.0, 0.5, 0.0])
-    assert np.allclose(back.com_ref, s.com) and back.q_des == c.q_des
+    cmd = FakeCore({}).step(_state())
+    cmd.est_base_quat = [math.cos(pitch / 2), 0.0, math.sin(pitch / 2), 0.0]  # leaning forward, heading +x
+    cmd.est_zmp = [0.1, 0.0]
+    w = unshift_command(cmd, [1.0, 0.0, yaw])
+    assert w.com_ref == pytest.approx([1.0 - 0.01 * sn, 0.01 * c, 0.55])
+    assert w.est_zmp == pytest.approx([1.0 + 0.1 * c, 0.1 * sn]) and w.est_base_pos == pytest.approx([1.0, 0.0, 0.6])
+    assert w.est_base_linvel == pytest.approx([0.3 * c, 0.3 * sn, 0.0])
+    assert w.est_com_vel == pytest.approx([0.3 * c, 0.3 * sn, 0.0])
+    rz = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+    assert np.allclose(_rot(w.est_base_quat), rz @ _rot(cmd.est_base_quat), atol=1e-12)
+    assert w.q_des == cmd.q_des and w.est_foot_force == cmd.est_foot_force
+    cmd.est_zmp = None  # no loaded foot: nothing to map
+    assert unshift_command(cmd, [1.0, 0.0, yaw]).est_zmp is None
 
 
 def test_garbage_is_dropped_and_counted():

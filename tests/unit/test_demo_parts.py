@@ -9,12 +9,12 @@ import pytest
 from pushlab.demo.collect import EpisodeCollector
 from pushlab.demo.scenario import CROUCH_GAIT, scenario
 from pushlab.demo.table import render
-from pushlab.transport.messages import encode, encode_command, encode_state, zmp_body
+from pushlab.transport.messages import encode, encode_command, encode_state, truth_body, zmp_body
 
 
 @pytest.fixture(scope="module")
 def streamed():
-    """An in-process episode, and the state / zmp / command messages a client would have seen."""
+    """An in-process episode, and the state / truth / zmp / command messages a client would have seen."""
     from pushlab.episode.runner import Episode, EpisodeConfig, PushSpec
 
     cfg = EpisodeConfig(gait="normal", steps=2, pushes=[PushSpec("low", 1.6)])
@@ -24,6 +24,8 @@ def streamed():
     while True:
         st = plant.state
         col.add_zmp(encode("zmp", {"episode": "e1", **zmp_body(st.seq, st.t, plant.measurement().to_dict())}, "w"))
+        col.add_truth(encode("truth", {"episode": "e1", **truth_body(plant.truth)}, "w"))
+        col.add_truth(encode("truth", {"episode": "other", **truth_body(plant.truth)}, "w"))
         if plant.finished():
             break
         col.add_state(encode_state("w", "e1", cfg.to_dict(), st))
@@ -40,20 +42,30 @@ def test_collected_log_equals_the_in_process_log(streamed):
     got = col.log()
     n = len(got["t"])
     assert n == len(log["t"]) - 1  # the final state is not sent to a controller
-    for k in ("t", "q", "qd", "com", "com_vel", "accel", "gyro", "capture_point"):
-        np.testing.assert_array_equal(got[k], log[k][:n], err_msg=k)
-    for k in ("zmp", "zmp_ref"):
-        np.testing.assert_array_equal(np.nan_to_num(got[k], nan=9.0), np.nan_to_num(log[k][:n], nan=9.0), k)
-    for k in ("region", "strategy", "support"):
-        assert list(got[k]) == list(log[k][:n]), k
+    assert list(got) == list(log)
+    for k, v in got.items():  # every column: ground truth, readings, estimate, measurement (NaN where NaN)
+        np.testing.assert_array_equal(v, log[k][:n], err_msg=k)
     assert col.ignored >= 1
+    assert len(col.states[0].accel) > 1 and np.array_equal(got["accel"][0], col.states[0].accel[-1])
+
+
+def test_a_tick_without_its_ground_truth_is_left_out(streamed):
+    cfg, _, col = streamed
+    partial = EpisodeCollector("e1")
+    partial.states, partial.zmps, partial.commands = col.states, col.zmps, col.commands
+    partial.truths = {k: v for k, v in col.truths.items() if k != 3}
+    assert 3 not in partial.ticks() and len(partial.ticks()) == len(col.ticks()) - 1
 
 
 def test_row_is_a_classifier_episode(streamed):
     from pushlab.analysis import features as F
+    from pushlab.analysis.dataset.schema import tick_columns_from_log
 
-    cfg, _, col = streamed
+    cfg, log, col = streamed
     row = col.row(cfg.gait, cfg.resolved_speed)
+    local = tick_columns_from_log(log)  # the dataset row of the in-process episode
+    for k, v in tick_columns_from_log(col.log()).items():
+        np.testing.assert_array_equal(v, local[k], err_msg=k)
     assert row["gait"] == "normal" and row["speed"] == cfg.resolved_speed
     assert np.isfinite(F.episode_features("push", row)).all()
     assert row["zmp_ref_x"][0] is None  # no command before the first tick: JSON null

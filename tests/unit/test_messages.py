@@ -2,22 +2,39 @@
 
 import json
 import math
+from dataclasses import fields
 
 import numpy as np
 import pytest
 
 from pushlab.robot import NUM_JOINTS
-from pushlab.state import JointCommand, RobotState
+from pushlab.state import JointCommand, SensorReadings
 from pushlab.transport import codec as json_codec
 from pushlab.transport import messages as m
 from pushlab.transport import requests as rq
+from pushlab.world.truth import GroundTruth
+
+#: Ground-truth fields the sensor readings do not have (none of them may travel on ``state``).
+TRUTH_ONLY = {f.name for f in fields(GroundTruth)} - {f.name for f in fields(SensorReadings)}
 
 
-def _state(rng, seq=7) -> RobotState:
-    v = lambda n: [float(x) for x in rng.standard_normal(n) * 10 ** rng.uniform(-9, 3, n)]  # noqa: E731
-    return RobotState(
+def _v(rng):
+    return lambda n: [float(x) for x in rng.standard_normal(n) * 10 ** rng.uniform(-9, 3, n)]
+
+
+def _state(rng, seq=7, samples=5) -> SensorReadings:
+    v = _v(rng)
+    return SensorReadings(
+        seq=seq, t=float(rng.random()), q=v(12), qd=v(12), accel=[v(3) for _ in range(samples)],
+        gyro=[v(3) for _ in range(samples)], ankle_force=[v(3), v(3)], ankle_torque=[v(3), v(3)],
+    )
+
+
+def _truth(rng, seq=7) -> GroundTruth:
+    v = _v(rng)
+    return GroundTruth(
         seq=seq, t=float(rng.random()), q=v(12), qd=v(12), base_pos=v(3), base_quat=v(4),
-        base_linvel=v(3), base_angvel=v(3), accel=v(3), gyro=v(3), com=v(3), com_vel=v(3),
+        base_linvel=v(3), base_angvel=v(3), com=v(3), com_vel=v(3),
         foot_force=v(2), foot_pos=[v(3), v(3)], foot_yaw=v(2), zmp=v(2), foot_cop=[v(2), None],
     )
 
@@ -26,7 +43,8 @@ def _command(rng, seq=7) -> JointCommand:
     v = lambda n: [float(x) for x in rng.standard_normal(n) / 3]  # noqa: E731
     return JointCommand(seq=seq, q_des=v(12), qd_des=v(12), kp=v(12), kd=v(12), tau_ff=v(12),
                         strategy="ankle", zmp_ref=v(2), com_ref=v(3), support="left",
-                        steps_completed=2)
+                        steps_completed=2, est_base_pos=v(3), est_base_quat=v(4), est_base_linvel=v(3),
+                        est_com=v(3), est_com_vel=v(3), est_zmp=v(2), est_foot_force=v(2))
 
 
 @pytest.fixture(autouse=True, params=["stdlib", "orjson"])
@@ -58,13 +76,24 @@ def test_state_round_trip_is_bit_exact():
         assert obj["schema"] == "pushlab.state/1" and list(obj)[:2] == ["schema", "robot"]
 
 
-def test_state_without_contact_has_null_zmp():
-    s = _state(np.random.default_rng(1))
-    s.zmp = None
-    s.foot_cop = [None, None]
-    msg = m.decode_state(m.encode_state("r", "e", {}, s, segment=2, origin=[0.5, -0.25, 0.1]))
-    assert msg.state.zmp is None and msg.state.foot_cop == [None, None]
-    assert (msg.segment, msg.origin) == (2, [0.5, -0.25, 0.1])
+def test_state_carries_the_readings_and_no_ground_truth():
+    s = _state(np.random.default_rng(1), samples=1)  # any number of IMU samples from 1 up
+    obj = json.loads(m.encode_state("r", "e", {}, s, segment=2, origin=[0.5, -0.25, 0.1]))
+    assert not TRUTH_ONLY & set(obj) and {"base_pos", "com", "zmp", "foot_pos"} <= TRUTH_ONLY
+    msg = m.decode_state(json.dumps(obj))
+    assert msg.state == s and (msg.segment, msg.origin) == (2, [0.5, -0.25, 0.1])
+
+
+def test_truth_round_trip_is_bit_exact_and_keeps_a_null_zmp():
+    rng = np.random.default_rng(11)
+    for zmp, cop in (([0.1, -0.2], [[0.1, 0.09], None]), (None, [None, None])):
+        g = _truth(rng, seq=3)
+        g.zmp, g.foot_cop = zmp, cop
+        raw = m.encode("truth", {"episode": "ep", **m.truth_body(g)}, "r1")
+        msg = m.decode_stream("truth", raw)
+        assert isinstance(msg, m.TruthMsg) and (msg.robot, msg.episode) == ("r1", "ep")
+        assert msg.ground_truth() == g and _bits(msg.com) == _bits(g.com)
+        assert json.loads(raw)["schema"] == "pushlab.truth/1"
 
 
 def test_command_round_trip_is_bit_exact():
@@ -72,7 +101,9 @@ def test_command_round_trip_is_bit_exact():
     c = _command(rng)
     msg = m.decode_command(m.encode_command("r1", "ep", c))
     assert msg.command == c and msg.robot == "r1" and msg.episode == "ep"
-    assert _bits(msg.command.kp) == _bits(c.kp)
+    assert _bits(msg.command.kp) == _bits(c.kp) and _bits(msg.command.est_com_vel) == _bits(c.est_com_vel)
+    c.est_zmp = None  # no loaded foot: no centre of pressure
+    assert m.decode_command(m.encode_command("r1", "ep", c)).command.est_zmp is None
 
 
 @pytest.mark.parametrize(
@@ -98,10 +129,16 @@ def test_decode_errors_have_reasons(payload, reason):
 
 @pytest.mark.parametrize(
     "field, value",
-    [("q", [0.0] * 11), ("q", ["a"] * 12), ("seq", -1), ("seq", 1.5), ("t", "now"),
-     ("foot_pos", [["x", 0, 0]]), ("zmp", "here"), ("foot_cop", [None, ["a"]]), ("robot", 5),
+    [("q", [0.0] * 11), ("q", ["a"] * 12), ("seq", -1), ("seq", 1.5), ("t", "now"), ("robot", 5),
      ("episode", None), ("config", []), ("segment", -2), ("origin", [0.0, 0.0]), ("q", [float("nan")] * 12),
-     ("qd", [1e308] * 12), ("com", [0.0, True, None])],
+     ("qd", [1e308] * 12), ("qd", [0.0, True] * 6),
+     # IMU samples: 1 to 256 xyz vectors of finite numbers
+     ("accel", [[0.0, 0.0]] * 5), ("accel", [[0.0, 0.0, 9.81, 0.0]] * 5), ("accel", [0.0, 0.0, 9.81]),
+     ("accel", [[0.0, 0.0, float("nan")]] * 5), ("accel", [[0.0, 0.0, 9.81]] * 300), ("accel", []),
+     ("gyro", [[0.0, 0.0, "x"]]), ("gyro", [[0.0, None, 0.0]]), ("gyro", [[1e308, 1e308, 1e308]]),
+     # ankle force / torque: exactly [left, right] xyz
+     ("ankle_force", [[0.0, 0.0, 300.0]]), ("ankle_force", [[0.0, 0.0, 1.0]] * 3),
+     ("ankle_torque", [[0.0, 0.0, 0.0], [0.0, 0.0]]), ("ankle_torque", [[0.0, 0.0, False], [0.0, 0.0, 0.0]])],
 )
 def test_state_with_bad_fields_is_rejected(field, value):
     obj = json.loads(m.encode_state("r", "e", {}, _state(np.random.default_rng(3))))
@@ -116,14 +153,18 @@ def test_state_with_bad_fields_is_rejected(field, value):
 
 
 def test_command_must_be_finite_and_complete():
-    obj = json.loads(m.encode_command("r", "e", _command(np.random.default_rng(4))))
-    obj["kp"] = [1.0] * (NUM_JOINTS - 1)
-    with pytest.raises(m.DecodeError, match="kp"):
-        m.decode_command(json.dumps(obj))
-    obj = json.loads(m.encode_command("r", "e", _command(np.random.default_rng(4))))
-    del obj["done"]
-    with pytest.raises(m.DecodeError, match="done"):
-        m.decode_command(json.dumps(obj))
+    for field, value in (("kp", [1.0] * (NUM_JOINTS - 1)), ("est_base_quat", [1.0, 0.0, 0.0]),
+                         ("est_com_vel", [0.0, 0.0, "1"]), ("est_zmp", [0.0]), ("est_foot_force", None)):
+        obj = json.loads(m.encode_command("r", "e", _command(np.random.default_rng(4))))
+        obj[field] = value
+        with pytest.raises(m.DecodeError, match=field):
+            m.decode_command(json.dumps(obj))
+    for field in ("done", "est_com"):
+        obj = json.loads(m.encode_command("r", "e", _command(np.random.default_rng(4))))
+        del obj[field]
+        with pytest.raises(m.DecodeError, match=field) as exc:
+            m.decode_command(json.dumps(obj))
+        assert exc.value.reason == "missing_field"
 
 
 def test_random_floats_survive_exactly():
@@ -177,6 +218,14 @@ def test_start_request_defaults_and_episode_dict():
     ]
 
 
+def test_start_request_sensors_default_to_the_sim_workers_profile():
+    r = rq.parse_request("start", b'{"gait": "normal"}')
+    assert r.sensors is None and r.episode_config().sensors == "realistic"
+    assert r.episode_config("ideal").sensors == "ideal"  # a worker started with --sensors ideal
+    r = rq.parse_request("start", b'{"gait": "normal", "sensors": "ideal"}')
+    assert r.episode_config("realistic").sensors == "ideal" and r.episode_dict()["sensors"] == "ideal"
+
+
 @pytest.mark.parametrize(
     "verb, payload, words",
     [
@@ -189,6 +238,8 @@ def test_start_request_defaults_and_episode_dict():
         ("start", b'{"gait": "normal", "steps": "4"}', ["steps", "integer"]),
         ("start", b'{"gait": "normal", "speed": 1.0}', ["speed", "0.6"]),
         ("start", b'{"gait": "normal", "clock": "fast"}', ["clock"]),
+        ("start", b'{"gait": "normal", "sensors": "perfect"}', ["sensors", "ideal", "realistic"]),
+        ("start", b'{"gait": "normal", "sensors": 1}', ["sensors"]),
         ("start", b'{"gait": "normal", "control_hz": 300}', ["control_hz", "divide"]),
         ("start", b'{"gait": "normal", "pushes": [{"level": "huge", "time_s": 1}]}', ["pushes.0", "push level"]),
         ("start", b'{"gait": "normal", "pushes": [{"impulse_ns": 900, "time_s": 1}]}', ["pushes.0", "impulse_ns"]),
@@ -267,7 +318,9 @@ def test_every_stream_decodes_into_its_type():
         msg = m.decode_stream(stream, payload)
         assert isinstance(msg, m.STREAMS[stream]) and msg.robot == "r1"
         seen.setdefault(stream, msg)
-    assert set(seen) == {keys.JOINTS, keys.ZMP, keys.BODIES, keys.PUSH, keys.STRATEGY, keys.EPISODE}
+    assert set(seen) == {keys.TRUTH, keys.JOINTS, keys.ZMP, keys.BODIES, keys.PUSH, keys.STRATEGY, keys.EPISODE}
+    assert seen["truth"].seq == 0 and len(seen["truth"].foot_pos) == 2
+    assert seen["episode"].sensors == "realistic" and seen["episode"].estimation["com_vel_rms_mps"] >= 0.0
     assert seen["push"].mode == "impulse" and seen["push"].impulse_ns == pytest.approx(5.0)
     assert seen["episode"].episode_id == "e1" and seen["episode"].pushes[0].level == "impulse"
     assert isinstance(seen["bodies"].bodies["trunk"], m.BodyPose)
@@ -278,7 +331,9 @@ def test_every_stream_decodes_into_its_type():
     [("joints", "q", [0.0] * 11), ("joints", "seq", True), ("zmp", "region", "nowhere"), ("zmp", "margin", "1"),
      ("strategy", "strategy", "fly"), ("push", "impulse_ns", None), ("push", "impulse_vec_ns", [3, 0, 0]),
      ("status", "segment", -1), ("status", "degraded", 0), ("prediction", "t", "soon"),
-     ("bodies", "bodies", {"trunk": {"pos": [0, 0]}})],
+     ("bodies", "bodies", {"trunk": {"pos": [0, 0]}}), ("truth", "foot_pos", [[0, 0], [0, 0]]),
+     ("truth", "zmp", "here"), ("truth", "foot_cop", [None, ["a"]]), ("truth", "com", [0.0, True, None]),
+     ("truth", "episode", None), ("truth", "base_quat", [1, 0, 0])],
 )
 def test_streams_refuse_bad_fields(stream, field, value):
     base = {
@@ -295,6 +350,7 @@ def test_streams_refuse_bad_fields(stream, field, value):
         "status": {"role": "sim", "state": "running"},
         "prediction": {"episode": "e", "task": "push", "label": "low"},
         "bodies": {"episode": "e", "seq": 1, "t": 0.0, "bodies": {}},
+        "truth": {"episode": "e", **m.truth_body(_truth(np.random.default_rng(5)))},
     }[stream]
     good = m.encode(stream, base, "r")
     assert isinstance(m.decode_stream(stream, good), m.STREAMS[stream])

@@ -6,6 +6,7 @@ import argparse
 import json
 
 from pushlab.analysis.features import RANKINGS, TASKS
+from pushlab.vocabulary import SensorProfile
 
 
 def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAction) -> None:
@@ -18,6 +19,8 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
     g.add_argument("--seed", type=int, default=0, help="draws every condition of every trial")
     g.add_argument("--workers", type=int, default=1, help="local processes")
     g.add_argument("--dask-scheduler", metavar="tcp://HOST:PORT", help="run on a dask.distributed cluster")
+    g.add_argument("--sensors", choices=[str(s) for s in SensorProfile], default=SensorProfile.REALISTIC.value,
+                   help="sensor profile of every episode: realistic (default) or ideal")
     g.add_argument("--no-progress", action="store_true")
     g.add_argument("--json", action="store_true", help="print the manifest as one JSON object")
     g.set_defaults(func=_generate)
@@ -58,11 +61,12 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
 
 
 def _generate(args) -> int:
+    from pushlab.analysis.dataset.conditions import TrialSpace
     from pushlab.analysis.dataset.generate import generate
 
     m = generate(
         args.kind, args.out, args.trials, args.seed, args.workers, args.dask_scheduler,
-        progress=False if args.no_progress else None,
+        space=TrialSpace(sensors=args.sensors), progress=False if args.no_progress else None,
     )
     if args.json:
         print(json.dumps(m))

@@ -1,4 +1,4 @@
-"""The controller service's logic without Zenoh: states in, encoded commands out.
+"""The controller service's logic without Zenoh: sensor readings in, encoded commands out.
 
 One controller core per (robot, episode, segment), built by ``factory(config_dict)``; a few
 recent ones per robot are kept so a stray state of another episode cannot evict the live one.
@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from pushlab.controller.frames import is_zero, shift_state, unshift_command
+from pushlab.controller.frames import is_zero, unshift_command
 from pushlab.transport import keys
 from pushlab.transport.messages import DecodeError, DropCounter, decode_state, encode_command
 from pushlab.vocabulary import Strategy
@@ -36,7 +36,7 @@ def default_factory(config: dict) -> Any:
 
 
 class EchoCore:
-    """A null controller core (holds the sensed joint angles): for transport benchmarks only."""
+    """A null controller core (holds the encoders' joint angles): for transport benchmarks only."""
 
     def __init__(self, config: dict):  # noqa: ARG002
         pass
@@ -116,10 +116,9 @@ class Dispatcher:
         if seq <= slot.last_seq:
             self.drops.add(key, "stale")
             return None
-        state = msg.state if is_zero(msg.origin) else shift_state(msg.state, msg.origin)
         t0 = time.perf_counter()
         try:
-            cmd = slot.core.step(state)
+            cmd = slot.core.step(msg.state)  # body-frame readings: the same in every segment frame
         except Exception as exc:  # a bad state must not take the service down
             log.warning("core of %s failed at seq %s: %s", robot, seq, exc)
             self.drops.add(key, "core_error")

@@ -1,4 +1,5 @@
-"""The controller service's Zenoh edge: subscribe to states, publish commands and status."""
+"""The controller service's Zenoh edge: subscribe to the sensor readings (``state``; never to
+``truth``, the plant's ground truth), publish commands and status."""
 
 from __future__ import annotations
 

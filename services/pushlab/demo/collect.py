@@ -1,31 +1,35 @@
-"""One episode's per-tick arrays, rebuilt from the streams a client sees (state, zmp, command).
+"""One episode's per-tick log, rebuilt from the streams a client sees (state, truth, zmp, command).
 
-The row has the shape of a dataset row (``pushlab.analysis.dataset.schema``), which is what the
-classifier's ``episodes`` request takes. Tick ``k`` joins state ``k``, the zmp message of
-state ``k`` and the command that produced state ``k`` (the answer to state ``k - 1``), exactly
-as ``EpisodeLogger`` records it.
+Tick ``k`` joins its sensor readings (``state``), its ground truth (``truth``), its ``zmp``
+measurement, the command that produced it (the answer to tick ``k - 1``) and the command that
+answers it (which carries the controller's estimate of tick ``k``); the rows are written by an
+``EpisodeLogger``, so the log is the in-process one, column for column. The dataset row built
+from it (``pushlab.analysis.dataset.schema``) is what the classifier's ``episodes`` request takes.
 """
 
 from __future__ import annotations
 
-import math
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
 
-from pushlab.episode.log import NO_STRATEGY
-from pushlab.transport.messages import DecodeError, decode_command, decode_state, loads
-from pushlab.vocabulary import Region, Support
+from pushlab.episode.config import EpisodeConfig
+from pushlab.episode.log import EpisodeLogger
+from pushlab.transport import keys
+from pushlab.transport.messages import DecodeError, decode_command, decode_state, decode_stream
+from pushlab.world.measurement import ZmpMeasurement
 
-NAN2 = [math.nan, math.nan]
+_MEASUREMENT_FIELDS = tuple(f.name for f in fields(ZmpMeasurement))
 
 
 class EpisodeCollector:
     def __init__(self, episode: str | None = None):
         self.episode = episode  # None: adopt the first episode seen
-        self.states: dict[int, Any] = {}
-        self.zmps: dict[int, dict] = {}
-        self.commands: dict[int, Any] = {}
+        self.states: dict[int, Any] = {}  # SensorReadings by seq
+        self.truths: dict[int, Any] = {}  # TruthMsg by seq
+        self.zmps: dict[int, ZmpMeasurement] = {}
+        self.commands: dict[int, Any] = {}  # JointCommand by the seq it answers
         self.config: dict | None = None
         self.ignored = 0
 
@@ -48,10 +52,21 @@ class EpisodeCollector:
             if self.config is None:
                 self.config = m.config
 
+    def add_truth(self, payload: Any) -> None:
+        self._add_stream(keys.TRUTH, payload, self.truths, lambda m: m)
+
     def add_zmp(self, payload: Any) -> None:
-        m = loads(payload)
-        if isinstance(m, dict) and self._mine(str(m.get("episode"))):
-            self.zmps.setdefault(int(m["seq"]), m)
+        self._add_stream(keys.ZMP, payload, self.zmps,
+                         lambda m: ZmpMeasurement(**{k: getattr(m, k) for k in _MEASUREMENT_FIELDS}))
+
+    def _add_stream(self, stream: str, payload: Any, into: dict, convert) -> None:
+        try:
+            m = decode_stream(stream, payload)
+        except DecodeError:
+            self.ignored += 1
+            return
+        if self._mine(m.episode):
+            into.setdefault(m.seq, convert(m))
 
     def add_command(self, payload: Any) -> None:
         try:
@@ -63,34 +78,16 @@ class EpisodeCollector:
             self.commands.setdefault(m.command.seq, m.command)  # the first answer is the one applied
 
     def ticks(self) -> list[int]:
-        """Ticks with both a state and a zmp message, in order."""
-        return sorted(set(self.states) & set(self.zmps))
+        """Ticks with readings, ground truth and a zmp message, in order."""
+        return sorted(set(self.states) & set(self.truths) & set(self.zmps))
 
     def log(self) -> dict[str, np.ndarray]:
-        """The ``EpisodeLogger.log()`` arrays the row needs (as the in-process episode logs them)."""
-        seqs = self.ticks()
-        st = [self.states[k] for k in seqs]
-        zm = [self.zmps[k] for k in seqs]
-        cmd = [self.commands.get(k - 1) for k in seqs]
-
-        def arr(rows) -> np.ndarray:
-            return np.asarray(rows, dtype=float)
-
-        return {
-            "t": arr([s.t for s in st]),
-            "q": arr([s.q for s in st]),
-            "qd": arr([s.qd for s in st]),
-            "zmp": arr([s.zmp if s.zmp is not None else NAN2 for s in st]),
-            "zmp_ref": arr([c.zmp_ref if c is not None else NAN2 for c in cmd]),
-            "com": arr([s.com for s in st]),
-            "com_vel": arr([s.com_vel for s in st]),
-            "capture_point": arr([z.get("capture_point") or NAN2 for z in zm]),
-            "accel": arr([s.accel for s in st]),
-            "gyro": arr([s.gyro for s in st]),
-            "region": np.asarray([str(z.get("region", Region.OUTSIDE)) for z in zm]),
-            "strategy": np.asarray([c.strategy if c is not None else NO_STRATEGY for c in cmd]),
-            "support": np.asarray([c.support if c is not None else Support.DOUBLE for c in cmd]),
-        }
+        """``EpisodeLogger.log()`` of the ticks seen, each row recorded as the sim records it."""
+        logger = EpisodeLogger(EpisodeConfig())  # its config only matters to a summary
+        for k in self.ticks():
+            logger.record(self.truths[k].ground_truth(), self.states[k], self.commands.get(k - 1), self.zmps[k],
+                          self.commands.get(k))
+        return logger.log()
 
     def row(self, gait: str, speed: float) -> dict[str, Any]:
         """A JSON-ready classifier episode: the per-tick columns plus the commanded gait and speed."""

@@ -97,7 +97,8 @@ def play_episode(session, inbox, stack: DemoStack, ep: DemoEpisode,
     t0 = time.perf_counter()
     episode = _control(session, "start", ep.start_request())["episode"]
     col = EpisodeCollector(episode)
-    feed = {keys.STATE: col.add_state, keys.ZMP: col.add_zmp, keys.COMMAND: col.add_command}
+    feed = {keys.STATE: col.add_state, keys.TRUTH: col.add_truth, keys.ZMP: col.add_zmp,
+            keys.COMMAND: col.add_command}
     deadline = time.monotonic() + timeout_s
     while True:
         ev = inbox.get(0.5)
@@ -189,7 +190,7 @@ def _run_episodes(stack: DemoStack, episodes: list[DemoEpisode], opts: DemoOptio
     with zenoh.open(build_config(zopts)) as session:
         inbox = Inbox()
         subs = [session.declare_subscriber(keys.robot_key(ROBOT, s), inbox.handler(s))
-                for s in (keys.STATE, keys.ZMP, keys.COMMAND, keys.EPISODE)]
+                for s in (keys.STATE, keys.TRUTH, keys.ZMP, keys.COMMAND, keys.EPISODE)]
         pub = session.declare_publisher(prediction_key(ROBOT), encoding=zenoh.Encoding.APPLICATION_JSON)
         wait_for_tokens(session, [keys.sim_live_key(ROBOT)], [keys.controller_live_selector()])
         progress(f"services up; running {len(episodes)} episodes ({Clock.LOCKSTEP})")

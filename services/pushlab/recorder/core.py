@@ -29,12 +29,13 @@ from pushlab.transport.messages import STREAMS, DecodeError, EpisodeMsg, decode,
 
 log = logging.getLogger("pushlab.recorder")
 
-#: Streams the recorder logs; everything else under ``pushlab/**`` (state, command) is skipped.
+#: Streams the recorder logs; everything else under ``pushlab/**`` (state, truth, command) is skipped:
+#: what it draws of the plant comes from joints / zmp / bodies, which are ground truth already.
 LOGGED: tuple[str, ...] = (keys.JOINTS, keys.ZMP, keys.BODIES, keys.PUSH, keys.STRATEGY, keys.EPISODE,
                            keys.STATUS, predictions.PREDICTION)
 #: Streams whose first message for a new episode opens its recording.
 OPENS: frozenset[str] = frozenset({keys.JOINTS, keys.ZMP, keys.BODIES, keys.PUSH, keys.STRATEGY, keys.EPISODE})
-SKIPPED: frozenset[str] = frozenset({keys.STATE, keys.COMMAND})
+SKIPPED: frozenset[str] = frozenset({keys.STATE, keys.TRUTH, keys.COMMAND})
 _LOGGED = frozenset(LOGGED) & frozenset(STREAMS)
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
 UNFINISHED = "unfinished"  # in the file name of a recording whose summary never came
@@ -122,7 +123,7 @@ class RecorderCore:
 
     def _route(self, key: str) -> tuple[str, str] | str:
         """``(robot, stream)`` of a key the recorder logs, else the reason it does not (cached per key)."""
-        if key.rpartition("/")[2] in SKIPPED:  # the control loop's own streams: never decoded
+        if key.rpartition("/")[2] in SKIPPED:  # the control loop's streams and ground truth: never decoded
             return "skipped"
         try:
             robot, stream = keys.parse_robot_key(key)

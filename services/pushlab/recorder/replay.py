@@ -1,8 +1,10 @@
 """The messages an in-process episode would publish, as ``(key, payload)`` pairs (no Zenoh).
 
 Built with the same message helpers as the sim worker (``pushlab.transport.messages``), in the same
-order per tick (joints, zmp, bodies every ``control_hz / bodies_hz`` ticks; strategy on change;
-push once measured; the summary at the end). Tests and the bench feed these to the recorder core.
+order per tick (truth, joints, zmp, bodies every ``control_hz / bodies_hz`` ticks; strategy on
+change; push once measured; the summary at the end). The sensor readings (``state``) and the
+commands are the control loop's own and are not among them. Tests and the bench feed these to
+the recorder core.
 """
 
 from __future__ import annotations
@@ -10,7 +12,15 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 from pushlab.transport import keys
-from pushlab.transport.messages import EndReason, bodies_body, encode, joints_body, strategy_body, zmp_body
+from pushlab.transport.messages import (
+    EndReason,
+    bodies_body,
+    encode,
+    joints_body,
+    strategy_body,
+    truth_body,
+    zmp_body,
+)
 from pushlab.vocabulary import Strategy
 
 
@@ -26,9 +36,10 @@ def episode_events(cfg, robot: str = "walker", episode: str = "replay0000001",
     strategy: Strategy | None = None
     pushes_sent = 0
     while True:
-        st = plant.state
+        st, truth = plant.state, plant.truth  # the readings go to the controller, the truth to the streams
         meas = plant.measurement().to_dict()
-        yield keys.joints_key(robot), encode("joints", {"episode": episode, **joints_body(st, cmd)}, robot)
+        yield keys.truth_key(robot), encode("truth", {"episode": episode, **truth_body(truth)}, robot)
+        yield keys.joints_key(robot), encode("joints", {"episode": episode, **joints_body(truth, cmd)}, robot)
         yield keys.zmp_key(robot), encode("zmp", {"episode": episode, **zmp_body(st.seq, st.t, meas)}, robot)
         if every and st.seq % every == 0:
             body = bodies_body(st.seq, st.t, plant.body_poses())

@@ -7,6 +7,7 @@ import argparse
 from pushlab.sim.timing import Timing
 from pushlab.transport import keys
 from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
+from pushlab.vocabulary import SensorProfile
 
 DEFAULTS = Timing()
 
@@ -24,6 +25,8 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
                         f"(default {DEFAULTS.degrade_after_misses})")
     p.add_argument("--give-up", type=float, default=DEFAULTS.give_up_s, metavar="S",
                    help=f"end the episode after this long degraded (default {DEFAULTS.give_up_s:g})")
+    p.add_argument("--sensors", choices=[str(s) for s in SensorProfile], default=SensorProfile.REALISTIC.value,
+                   help="sensor profile of an episode whose start request names none (default realistic)")
     p.add_argument("--telemetry-drop", action="store_true",
                    help="let zenoh drop joints/zmp/bodies under congestion instead of blocking the sim")
     add_zenoh_args(p)
@@ -40,4 +43,5 @@ def _serve(args: argparse.Namespace) -> int:
     timing = Timing(lockstep_timeout_s=args.lockstep_timeout, degrade_after_misses=args.deadline_misses,
                     give_up_s=args.give_up)
     robot = keys.check_robot_id(args.robot)
-    return serve(ZenohOptions.from_args(args), robot, None, timing, args.bodies_hz, args.telemetry_drop)
+    return serve(ZenohOptions.from_args(args), robot, None, timing, args.bodies_hz, args.telemetry_drop,
+                 SensorProfile(args.sensors))

@@ -18,6 +18,7 @@ from pushlab.transport.messages import (
     encode_state,
     joints_body,
     strategy_body,
+    truth_body,
     zmp_body,
 )
 
@@ -27,8 +28,8 @@ DROP = zenoh.CongestionControl.DROP
 
 
 class SimPublishers:
-    """The publishers of one robot's streams; telemetry (joints / zmp / bodies) is encoded only
-    while someone subscribes, and may be dropped under congestion (``telemetry_drop``)."""
+    """The publishers of one robot's streams; telemetry (truth / joints / zmp / bodies) is encoded
+    only while someone subscribes, and may be dropped under congestion (``telemetry_drop``)."""
 
     def __init__(self, session: zenoh.Session, robot: str, bodies_hz: float, telemetry_drop: bool):
         self.robot = robot
@@ -43,6 +44,7 @@ class SimPublishers:
 
         self.state = pub(keys.STATE, express=True)
         tele = DROP if telemetry_drop else BLOCK
+        self.truth = pub(keys.TRUTH, tele)
         self.joints = pub(keys.JOINTS, tele)
         self.zmp = pub(keys.ZMP, tele)
         self.bodies = pub(keys.BODIES, tele)
@@ -61,11 +63,13 @@ class SimPublishers:
         self.state.put(encode_state(self.robot, r.id, r.segment_config, r.state, r.segment, r.origin))
 
     def telemetry(self, r: EpisodeRun) -> None:
-        """joints / zmp / bodies of the current state (measured and logged first: the episode's rows)."""
+        """truth / joints / zmp / bodies of the current tick. Its log row waits for the answer to
+        the readings (``EpisodeSim.flush`` logs the estimate that answer carries)."""
         st = r.state
-        r.plant.flush()  # measure and log this state while the controller computes
+        if self.truth.matching_status.matching:
+            self.truth.put(encode("truth", {"episode": r.id, **truth_body(r.truth)}, self.robot))
         if self.joints.matching_status.matching:
-            self.joints.put(encode("joints", {"episode": r.id, **joints_body(st, r.last_cmd)}, self.robot))
+            self.joints.put(encode("joints", {"episode": r.id, **joints_body(r.truth, r.last_cmd)}, self.robot))
         if self.zmp.matching_status.matching:
             meas = r.plant.measurement().to_dict()
             self.zmp.put(encode("zmp", {"episode": r.id, **zmp_body(st.seq, st.t, meas)}, self.robot))

@@ -12,6 +12,10 @@ When a controller returns and the robot has settled in that posture (both feet l
 slower than ``SETTLED_SPEED``, or after ``SETTLE_MAX_S`` whatever its state), a new *segment*
 starts: its plan begins at the midpoint of the feet, along their mean heading (``origin`` =
 ``[x, y, yaw]``), and walks the steps still to do.
+
+The hold, the settling test and the new segment's origin read the plant's ground truth: they are
+the sim's own safety fallback while no controller runs, not a controller (which sees only the
+sensor readings, ``state``).
 """
 
 from __future__ import annotations
@@ -19,15 +23,16 @@ from __future__ import annotations
 import math
 import time
 import uuid
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from enum import StrEnum
 
 import numpy as np
 
 from pushlab.episode.runner import EpisodeSim
 from pushlab.robot import NUM_JOINTS
-from pushlab.state import JointCommand, RobotState
+from pushlab.state import JointCommand, SensorReadings
 from pushlab.vocabulary import Clock, Strategy, Support
+from pushlab.world.truth import GroundTruth
 
 __all__ = ["HOLD_RAMP_S", "EpisodeRun", "RunMode"]
 
@@ -39,6 +44,8 @@ SETTLED_LOAD = 0.15  # each foot carries at least this fraction of the weight
 SETTLE_MAX_S = 3.0  # sim time in the hold after which control is handed back anyway
 HEALTH_OK = "ok"
 HEALTH_DEGRADED = "degraded"
+#: The estimate telemetry of a command (``JointCommand.est_*``).
+ESTIMATE_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(JointCommand) if f.name.startswith("est_"))
 
 
 class RunMode(StrEnum):
@@ -93,8 +100,14 @@ class EpisodeRun:
         self.segment_config = dict(self.config)
 
     @property
-    def state(self) -> RobotState:
+    def state(self) -> SensorReadings:
+        """The sensors' readings of the current tick (what the controller receives)."""
         return self.plant.state
+
+    @property
+    def truth(self) -> GroundTruth:
+        """The plant's ground truth of the current tick (the safety fallback's own view)."""
+        return self.plant.truth
 
     @property
     def period(self) -> float:
@@ -134,7 +147,7 @@ class EpisodeRun:
         self.degrade_reason = reason
         self.degraded_events += 1
         self.last_attempt = now
-        self.hold_from = list(self.last_cmd.q_des) if self.last_cmd is not None else list(self.state.q)
+        self.hold_from = list(self.last_cmd.q_des) if self.last_cmd is not None else list(self.truth.q)
         self.hold_t0 = self.state.t
 
     def safe_command(self) -> JointCommand:
@@ -147,16 +160,18 @@ class EpisodeRun:
         kp = last.kp if last is not None else [HOLD_KP] * NUM_JOINTS
         kd = last.kd if last is not None else [HOLD_KD] * NUM_JOINTS
         mid = self.feet_midpoint()
+        # no estimator runs in the hold: the telemetry keeps the last controller's estimate
+        held = {} if last is None else {k: getattr(last, k) for k in ESTIMATE_FIELDS}
         return JointCommand(
             seq=self.state.seq, q_des=[float(v) for v in q], qd_des=[0.0] * NUM_JOINTS, kp=list(kp),
             kd=list(kd), tau_ff=[0.0] * NUM_JOINTS, strategy=Strategy.HOLD, zmp_ref=mid,
-            com_ref=[mid[0], mid[1], float(self.state.com[2])], support=Support.DOUBLE,
+            com_ref=[mid[0], mid[1], float(self.truth.com[2])], support=Support.DOUBLE,
             steps_completed=self.steps_completed(),
-            recovery_steps=0 if last is None else last.recovery_steps, done=False,
+            recovery_steps=0 if last is None else last.recovery_steps, done=False, **held,
         )
 
     def feet_midpoint(self) -> list[float]:
-        (lx, ly, _), (rx, ry, _) = self.state.foot_pos
+        (lx, ly, _), (rx, ry, _) = self.truth.foot_pos
         return [0.5 * (lx + rx), 0.5 * (ly + ry)]
 
     def settled(self) -> bool:
@@ -166,8 +181,8 @@ class EpisodeRun:
             return False
         if held >= SETTLE_MAX_S:
             return True
-        f = self.state.foot_force
-        v = self.state.com_vel
+        f = self.truth.foot_force
+        v = self.truth.com_vel
         loaded = min(f) >= SETTLED_LOAD * max(sum(f), 1e-9)
         return loaded and (v[0] * v[0] + v[1] * v[1]) ** 0.5 < SETTLED_SPEED
 
@@ -176,7 +191,7 @@ class EpisodeRun:
         done = self.steps_completed()
         self.recovery_offset = 0 if self.last_cmd is None else self.last_cmd.recovery_steps
         self.segment += 1
-        yaw = self.state.foot_yaw
+        yaw = self.truth.foot_yaw
         heading = math.atan2(sum(math.sin(a) for a in yaw), sum(math.cos(a) for a in yaw))
         self.origin = [*self.feet_midpoint(), heading]
         self.steps_offset = done

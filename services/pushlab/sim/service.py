@@ -1,10 +1,11 @@
 """The sim worker's Zenoh edge: publish state and telemetry, await commands, serve control verbs.
 
 One thread runs everything from one inbox (commands, controller liveliness, queries, signals).
-Per tick (running): publish ``state``; publish ``joints`` / ``zmp`` / ``bodies`` while the
-controller computes; await the command answering this ``seq``; step the plant. Lockstep waits
-(resending the state every ``resend_s``) up to ``lockstep_timeout_s``; realtime waits until the
-deadline inside the control period, then holds the previous command (a deadline miss).
+Per tick (running): publish ``state`` (the sensors' readings); publish ``truth`` / ``joints`` /
+``zmp`` / ``bodies`` while the controller computes; await the command answering this ``seq``;
+step the plant. Lockstep waits (resending the state every ``resend_s``) up to
+``lockstep_timeout_s``; realtime waits until the deadline inside the control period, then holds
+the previous command (a deadline miss).
 What is published is in ``publish.py``, the control verbs in ``verbs.py``, the episode's own
 bookkeeping (segments, the safe posture, counters) in ``run.py``.
 """
@@ -31,7 +32,7 @@ from pushlab.transport import keys
 from pushlab.transport.messages import DropCounter, EndReason
 from pushlab.transport.zenoh_config import ZenohOptions, build_config
 from pushlab.transport.zenoh_loop import STOP, Inbox, run_service
-from pushlab.vocabulary import Clock
+from pushlab.vocabulary import Clock, SensorProfile
 
 log = logging.getLogger("pushlab.sim")
 FINISHED = "finished"  # status.state after an episode ended
@@ -42,8 +43,10 @@ class SimService:
     """The sim worker of one robot on one zenoh session (``declare()``, then ``run(stop)``)."""
 
     def __init__(self, session: zenoh.Session, robot: str, timing: Timing | None = None,
-                 bodies_hz: float = keys.BODIES_HZ, telemetry_drop: bool = False):
+                 bodies_hz: float = keys.BODIES_HZ, telemetry_drop: bool = False,
+                 sensors: SensorProfile = SensorProfile.REALISTIC):
         self.session = session
+        self.sensors = sensors  # the profile of a start request that names none
         self.telemetry_drop = telemetry_drop  # joints / zmp / bodies: drop under congestion
         self.robot = keys.check_robot_id(robot)
         self.timing = timing or Timing()
@@ -285,8 +288,10 @@ class SimService:
         self.pub.status_body(body)
 
 def serve(opts: ZenohOptions, robot: str, stop: threading.Event | None = None, timing: Timing | None = None,
-          bodies_hz: float = keys.BODIES_HZ, telemetry_drop: bool = False) -> int:
+          bodies_hz: float = keys.BODIES_HZ, telemetry_drop: bool = False,
+          sensors: SensorProfile = SensorProfile.REALISTIC) -> int:
     """Run the sim worker of ``robot`` until ``stop`` is set (default: until SIGTERM / SIGINT)."""
-    run_service(build_config(opts), lambda session: SimService(session, robot, timing, bodies_hz, telemetry_drop), stop)
+    run_service(build_config(opts),
+                lambda session: SimService(session, robot, timing, bodies_hz, telemetry_drop, sensors), stop)
     log.info("sim %s stopped", robot)
     return 0

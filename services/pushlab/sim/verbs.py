@@ -78,7 +78,7 @@ class ControlVerbs:
         if r is not None:
             raise ControlRequestError(f"start: episode {r.id} is running; send stop or reset first")
         try:
-            cfg = req.episode_config()
+            cfg = req.episode_config(svc.sensors)
             plant = EpisodeSim(cfg)
         except (ValueError, TypeError, KeyError) as exc:
             raise ControlRequestError(f"start: {exc}") from None

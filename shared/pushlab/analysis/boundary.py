@@ -19,7 +19,7 @@ from pushlab import robot
 from pushlab.config import DEFAULT_GAIT, GAITS, PUSH_LEVEL_NAMES
 from pushlab.control.recovery.capturability import bounds
 from pushlab.episode.runner import EpisodeConfig, run_episode
-from pushlab.vocabulary import PushMode, Strategy, StrategySet, Support
+from pushlab.vocabulary import PushMode, SensorProfile, Strategy, StrategySet, Support
 from pushlab.world.pushes import PushSpec
 
 FIRST_PUSH_S = 2.0  # the walk is established by then
@@ -34,6 +34,7 @@ class Probe:
     strategies: str
     time_s: float
     angle_deg: float
+    sensors: str = SensorProfile.REALISTIC
 
 
 def push_times(gait: str, phases: int) -> list[float]:
@@ -48,6 +49,7 @@ def recovers(probe: Probe, impulse: float) -> bool:
         steps=STEPS,
         strategies=probe.strategies,
         pushes=[PushSpec(PushMode.IMPULSE, probe.time_s, probe.angle_deg, impulse_ns=impulse)],
+        sensors=probe.sensors,
     )
     return bool(run_episode(cfg).summary()["pushes"][0]["recovered"])
 
@@ -65,9 +67,10 @@ def largest_recoverable_impulse(probe: Probe) -> float:
     return lo
 
 
-def nominal_offsets(gait: str, times: list[float], angle_deg: float) -> dict[float, tuple[float, bool]]:
+def nominal_offsets(gait: str, times: list[float], angle_deg: float,
+                    sensors: str = SensorProfile.REALISTIC) -> dict[float, tuple[float, bool]]:
     """(capture point ahead of the stance sole along the push, double support?) at each push time."""
-    r = run_episode(EpisodeConfig(gait=gait, steps=STEPS, strategies=StrategySet.NONE))
+    r = run_episode(EpisodeConfig(gait=gait, steps=STEPS, strategies=StrategySet.NONE, sensors=sensors))
     log = r.log
     u = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))])
     out = {}
@@ -84,11 +87,12 @@ BANDS: tuple[str, ...] = (Strategy.ANKLE, Strategy.HIP, "step1", "step_inf")
 BEYOND = "beyond"  # a push past every analytic bound
 
 
-def level_impulses(gait: str, angle_deg: float = 0.0) -> dict[str, float]:
+def level_impulses(gait: str, angle_deg: float = 0.0, sensors: str = SensorProfile.REALISTIC) -> dict[str, float]:
     """The impulse (N s) each ball level delivers, measured on the standing robot."""
     out = {}
     for level in PUSH_LEVEL_NAMES:
-        cfg = EpisodeConfig(gait=gait, steps=0, strategies=StrategySet.NONE, pushes=[PushSpec(level, 0.5, angle_deg)])
+        cfg = EpisodeConfig(gait=gait, steps=0, strategies=StrategySet.NONE, pushes=[PushSpec(level, 0.5, angle_deg)],
+                            sensors=sensors)
         out[level] = float(run_episode(cfg).summary()["pushes"][0]["impulse_ns"])
     return out
 
@@ -98,14 +102,15 @@ def band(dv: float, analytic: dict[str, float]) -> str:
     return next((name for name in BANDS if dv <= analytic[name]), BEYOND)
 
 
-def level_calibration(gait: str, per_phase: dict, mass: float, angle_deg: float = 0.0) -> dict:
+def level_calibration(gait: str, per_phase: dict, mass: float, angle_deg: float = 0.0,
+                      sensors: str = SensorProfile.REALISTIC) -> dict:
     """Where each ball level falls against the analytic bounds, phase by phase.
 
     The paper's levels are meant as: ``low`` within the ankle bound, ``medium`` needing the hip,
     ``medium-high`` a step, ``high`` more than one step or beyond recovery.
     """
     out = {}
-    for level, impulse in level_impulses(gait, angle_deg).items():
+    for level, impulse in level_impulses(gait, angle_deg, sensors).items():
         dv = impulse / mass
         bands = {t: band(dv, entry["analytic"]) for t, entry in per_phase.items()}
         counts = {name: sum(b == name for b in bands.values()) for name in (*BANDS, BEYOND)}
@@ -113,16 +118,17 @@ def level_calibration(gait: str, per_phase: dict, mass: float, angle_deg: float 
     return out
 
 
-def boundary(gait: str = DEFAULT_GAIT, angle_deg: float = 0.0, phases: int = 8, workers: int = 2) -> dict:
+def boundary(gait: str = DEFAULT_GAIT, angle_deg: float = 0.0, phases: int = 8, workers: int = 2,
+             sensors: str = SensorProfile.REALISTIC) -> dict:
     mass = robot.geometry().mass
     times = push_times(gait, phases)
-    probes = [Probe(gait, s, t, angle_deg) for s in StrategySet for t in times]
+    probes = [Probe(gait, s, t, angle_deg, sensors) for s in StrategySet for t in times]
     with ProcessPoolExecutor(max_workers=workers) as pool:
         impulses = list(pool.map(largest_recoverable_impulse, probes))
     from pushlab.control.controller import WalkingController  # z_c of the gait, as the controller uses it
 
     z_c = WalkingController(gait, steps=0).z_c
-    offsets = nominal_offsets(gait, times, angle_deg)
+    offsets = nominal_offsets(gait, times, angle_deg, sensors)
     per_phase: dict[str, dict] = {}
     for probe, impulse in zip(probes, impulses, strict=True):
         key = f"{probe.time_s:.3f}"
@@ -140,11 +146,12 @@ def boundary(gait: str = DEFAULT_GAIT, angle_deg: float = 0.0, phases: int = 8, 
         "gait": gait,
         "direction_deg": angle_deg,
         "phases": phases,
+        "sensors": str(sensors),
         "mass_kg": mass,
         "analytic": analytic,
         "analytic_standing": standing,
         "measured": measured,
         "ratio_to_step1": {s: (measured[s] / analytic["step1"] if analytic["step1"] > 0 else None) for s in measured},
         "per_phase": per_phase,
-        "levels": level_calibration(gait, per_phase, mass, angle_deg),
+        "levels": level_calibration(gait, per_phase, mass, angle_deg, sensors),
     }

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from pushlab.config import GAIT_NAMES, PUSH_LEVEL_NAMES
+from pushlab.vocabulary import SensorProfile
 
 KINDS: tuple[str, ...] = ("gait", "push")
 
@@ -27,6 +28,7 @@ class TrialSpace:
     push_step_range: tuple[int, int] = (2, 3)  # the push lands during one of these steps (inclusive)
     direction_spread_deg: float = 20.0  # +- around "from behind"
     level_jitter: tuple[float, float] = (0.0, 1.0)  # fraction within the level's speed range
+    sensors: str = SensorProfile.REALISTIC  # the sensor profile of every episode
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class Trial:
     phase: float | None = None  # fraction of the push step at which the ball hits
     direction: float | None = None  # deg; 0 = from behind
     jitter: float | None = None  # where in the level's speed range
+    sensors: str = SensorProfile.REALISTIC
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -67,7 +70,7 @@ def draw_trial(kind: str, dataset_seed: int, index: int, space: TrialSpace | Non
     speed = round(float(rng.uniform(*space.speed_range)), 4)
     if kind == "gait":
         gait = GAIT_NAMES[index % len(GAIT_NAMES)]
-        return Trial(index, kind, seed, gait, speed, space.gait_steps)
+        return Trial(index, kind, seed, gait, speed, space.gait_steps, sensors=space.sensors)
     gait = GAIT_NAMES[int(rng.integers(len(GAIT_NAMES)))]
     lo, hi = space.push_step_range
     return Trial(
@@ -82,6 +85,7 @@ def draw_trial(kind: str, dataset_seed: int, index: int, space: TrialSpace | Non
         phase=round(float(rng.uniform(0.0, 1.0)), 4),
         direction=round(float(rng.uniform(-space.direction_spread_deg, space.direction_spread_deg)), 3),
         jitter=round(float(rng.uniform(*space.level_jitter)), 4),
+        sensors=space.sensors,
     )
 
 

@@ -31,7 +31,7 @@ def episode_config(trial: Trial) -> EpisodeConfig:
     """The in-process episode of a trial (a push trial: one ball push of its level)."""
     pushes = [_push_spec(trial)] if trial.kind == "push" else []
     return EpisodeConfig(
-        gait=trial.gait, steps=trial.steps, speed=trial.speed, seed=trial.seed, pushes=pushes
+        gait=trial.gait, steps=trial.steps, speed=trial.speed, seed=trial.seed, pushes=pushes, sensors=trial.sensors
     )
 
 

@@ -60,12 +60,8 @@ def generate(
         raise ValueError(f"unknown dataset kind {kind!r}; one of {KINDS}")
     out = Path(out)
     old = store.read_manifest(out)
-    if old is not None and (old.get("kind"), old.get("seed")) != (kind, seed):
-        raise ValueError(
-            f"{out} holds a {old.get('kind')!r} dataset of seed {old.get('seed')}; "
-            f"refusing to mix in kind {kind!r} seed {seed}"
-        )
     space = space or TrialSpace()
+    _refuse_mixing(out, old, kind, seed, space)
     planned = draw_trials(kind, seed, trials, space)
     done = store.done_trials(out)
     todo = [t.to_dict() for t in planned if t.index not in done]
@@ -103,6 +99,20 @@ def generate(
     )
     store.write_manifest(out, manifest)
     return manifest
+
+
+def _refuse_mixing(out: Path, old: dict | None, kind: str, seed: int, space: TrialSpace) -> None:
+    """A resumed dataset keeps its kind, seed and sensor profile."""
+    if old is None:
+        return
+    if (old.get("kind"), old.get("seed")) != (kind, seed):
+        raise ValueError(
+            f"{out} holds a {old.get('kind')!r} dataset of seed {old.get('seed')}; "
+            f"refusing to mix in kind {kind!r} seed {seed}"
+        )
+    old_sensors = (old.get("space") or {}).get("sensors", space.sensors)
+    if old_sensors != space.sensors:
+        raise ValueError(f"{out} holds episodes of {old_sensors!r} sensors; refusing to mix in {space.sensors!r}")
 
 
 def core_fingerprint() -> str:
