@@ -32,6 +32,17 @@ def _same_rows(a: list[dict], b: list[dict]) -> None:
                 assert ra[k] == rb[k], k
 
 
+def test_the_sensor_profile_reaches_every_episode_and_is_not_mixed(tmp_path):
+    from pushlab.analysis.dataset.conditions import TrialSpace
+
+    m = generate("gait", tmp_path, 1, seed=2, space=TrialSpace(sensors="ideal"), progress=False)
+    assert m["space"]["sensors"] == "ideal"
+    [row] = read_rows(tmp_path)
+    assert json.loads(row["config"])["sensors"] == "ideal"  # the episode ran with ideal sensors
+    with pytest.raises(ValueError, match="refusing to mix in 'realistic'"):
+        generate("gait", tmp_path, 2, seed=2, progress=False)
+
+
 def test_pool_resume_and_dask_agree(tmp_path):
     distributed = pytest.importorskip("distributed")
     local = tmp_path / "local"

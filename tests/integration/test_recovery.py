@@ -108,3 +108,12 @@ def test_boundary_command_prints_measured_next_to_analytic():
     dvs = [levels[k]["dv_mps"] for k in levels]
     assert dvs == sorted(dvs) and dvs[0] > 0.05  # the ball levels grow
     assert all(sum(v["phases_per_band"].values()) == 1 for v in levels.values())
+    assert b["sensors"] == "realistic"
+
+
+def test_the_boundary_probes_walk_with_the_sensor_profile_asked_for():
+    from pushlab.analysis.boundary import Probe, probe_config
+
+    assert probe_config(Probe("normal", "none", 2.0, 90.0), 5.0).sensors == "realistic"
+    cfg = probe_config(Probe("normal", "none", 2.0, 90.0, "ideal"), 5.0)
+    assert cfg.sensors == "ideal" and cfg.pushes[0].impulse_ns == 5.0

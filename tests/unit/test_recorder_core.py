@@ -140,12 +140,13 @@ def test_bad_input_is_counted_not_raised(tmp_path, events):
     core.handle(keys.joints_key(R), b'{"schema": "pushlab.joints/1", "episode": "e1", "seq": 0}')  # no q
     core.handle("other/thing", b"{}")
     core.handle(keys.state_key(R), b"\x00 not even parsed")
+    core.handle(keys.truth_key(R), b"\x00 nor is ground truth")
     core.handle(keys.status_key(R), b'{"schema": "pushlab.status/1", "state": "idle"}')
     assert core.dropped["not_json"] == 1
     assert core.dropped["bad_schema"] == 1
     assert core.dropped["bad_joints"] == 1
     assert core.dropped["not_a_robot_key"] == 1
-    assert core.counts["skipped"] == 1
+    assert core.counts["skipped"] == 2
     assert core.counts["status_no_episode"] == 1
     for k, p in events:  # still records the good episode afterwards
         core.handle(k, p)

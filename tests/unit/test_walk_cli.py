@@ -8,7 +8,7 @@ import json
 import pytest
 
 from pushlab import cli
-from pushlab.vocabulary import PushMode, StrategySet
+from pushlab.vocabulary import PushMode, SensorProfile, StrategySet
 from pushlab.walk_cli import add_episode_arguments, config_from_args, parse_push
 from pushlab.world.pushes import PushSpec
 
@@ -61,6 +61,18 @@ def test_episode_arguments_build_an_episode_config():
     assert [p.mode for p in cfg.pushes] == [PushMode.BALL, PushMode.IMPULSE]
     defaults = config_from_args(_parser().parse_args([]))
     assert defaults.strategies == StrategySet.ANKLE_HIP_STEP and defaults.steps == 10 and defaults.pushes == []
+    assert defaults.sensors == SensorProfile.REALISTIC
+    assert config_from_args(_parser().parse_args(["--sensors", "ideal"])).sensors == SensorProfile.IDEAL
+
+
+def test_every_command_that_runs_episodes_takes_the_sensor_profile():
+    parser = cli.build_parser()
+    for argv in (["walk"], ["boundary"], ["dataset", "generate", "--kind", "gait", "--out", "x"],
+                 ["serve", "sim", "--robot", "r1"]):
+        assert parser.parse_args(argv).sensors == "realistic", argv
+        assert parser.parse_args([*argv, "--sensors", "ideal"]).sensors == "ideal", argv
+    with pytest.raises(SystemExit):
+        parser.parse_args(["walk", "--sensors", "perfect"])
 
 
 def test_strategy_choices_are_the_strategy_sets():
@@ -76,3 +88,4 @@ def test_a_short_walk_with_an_exact_impulse_through_the_cli(capsys):
     assert p["impulse_ns"] == pytest.approx(6.0, rel=1e-9)
     assert p["time_s"] == pytest.approx(1.6, abs=1e-9)
     assert p["delta_v_mps"] > 0.05 and len(s["trajectory_sha256"]) == 64
+    assert s["sensors"] == "realistic" and set(s["estimation"]) >= {"com_vel_rms_mps", "orientation_rms_rad"}

@@ -43,15 +43,19 @@ def push_times(gait: str, phases: int) -> list[float]:
     return [round(FIRST_PUSH_S + i * cycle / phases, 3) for i in range(phases)]
 
 
-def recovers(probe: Probe, impulse: float) -> bool:
-    cfg = EpisodeConfig(
+def probe_config(probe: Probe, impulse: float) -> EpisodeConfig:
+    """The episode of one bisection step: the probe's walk, pushed by an exact ``impulse`` (N s)."""
+    return EpisodeConfig(
         gait=probe.gait,
         steps=STEPS,
         strategies=probe.strategies,
         pushes=[PushSpec(PushMode.IMPULSE, probe.time_s, probe.angle_deg, impulse_ns=impulse)],
         sensors=probe.sensors,
     )
-    return bool(run_episode(cfg).summary()["pushes"][0]["recovered"])
+
+
+def recovers(probe: Probe, impulse: float) -> bool:
+    return bool(run_episode(probe_config(probe, impulse)).summary()["pushes"][0]["recovered"])
 
 
 def largest_recoverable_impulse(probe: Probe) -> float:

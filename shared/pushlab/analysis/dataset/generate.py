@@ -112,7 +112,7 @@ def _refuse_mixing(out: Path, old: dict | None, kind: str, seed: int, space: Tri
         )
     old_sensors = (old.get("space") or {}).get("sensors", space.sensors)
     if old_sensors != space.sensors:
-        raise ValueError(f"{out} holds episodes of {old_sensors!r} sensors; refusing to mix in {space.sensors!r}")
+        raise ValueError(f"{out} holds episodes of {old_sensors!r} sensors; refusing to mix in {str(space.sensors)!r}")
 
 
 def core_fingerprint() -> str:
