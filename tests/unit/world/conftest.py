@@ -8,21 +8,24 @@ from pushlab import robot
 from pushlab.episode.config import EpisodeConfig
 from pushlab.episode.runner import make_controller
 from pushlab.state import JointCommand
+from pushlab.vocabulary import SensorProfile
 from pushlab.world.physics import World
 
 KP, KD = 400.0, 8.0
 
 
-def _standing_world(control_hz: int = 200, seed: int = 0):
+def _standing_world(control_hz: int = 200, seed: int = 0, sensors: SensorProfile = SensorProfile.REALISTIC):
     pose = make_controller(EpisodeConfig(steps=0, control_hz=control_hz)).initial_pose()
-    world = World(control_hz=control_hz)
-    state = world.reset(pose, seed=seed)
+    world = World(control_hz=control_hz, sensors=sensors)
+    readings = world.reset(pose, seed=seed)
     n = robot.NUM_JOINTS
     hold = JointCommand(0, q_des=list(pose.q), qd_des=[0.0] * n, kp=[KP] * n, kd=[KD] * n, tau_ff=[0.0] * n)
-    return world, state, hold
+    return world, readings, hold
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def standing_world():
-    """``standing_world(control_hz=200, seed=0) -> (world, first state, hold command)``."""
+    """``standing_world(control_hz=200, seed=0, sensors="realistic") -> (world, first readings, hold command)``.
+
+    The world's ground truth is ``world.truth()``. A plain function, so any scope may use it."""
     return _standing_world

@@ -1,4 +1,4 @@
-"""Measurement of a sensed state: support polygons, the Fig. 1 region, ZMP and capture-point margins."""
+"""Measurement of the plant's state: support polygons, the Fig. 1 region, ZMP and capture-point margins."""
 
 from __future__ import annotations
 
@@ -66,12 +66,12 @@ def test_the_capture_point_is_the_com_plus_its_velocity_over_omega():
 
 
 def test_the_standing_world_measures_both_feet_and_a_safe_zmp(standing_world):
-    world, state, hold = standing_world()
+    world, _, hold = standing_world()
     for _ in range(40):
-        state = world.step(hold)
-    m = world.measure()
+        world.step(hold)
+    m, truth = world.measure(), world.truth()
     assert m.contact == [True, True]
     assert m.region in (Region.COG_PATH, Region.DOUBLE_SUPPORT_SAFE)
-    assert m.margin > 0.02 and m.zmp == pytest.approx(state.zmp)
-    assert m.com == pytest.approx(state.com)
+    assert m.margin > 0.02 and m.zmp == pytest.approx(truth.zmp)  # measured on the plant's ground truth
+    assert m.com == pytest.approx(truth.com)
     assert m.to_dict()["region"] == m.region
