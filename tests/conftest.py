@@ -1,20 +1,23 @@
-"""A real world reset to the standing pose, and a stiff-servo command that holds it."""
+"""Fixtures shared by the core's tests (tests/unit/world, tests/unit/control)."""
 
 from __future__ import annotations
 
 import pytest
 
-from pushlab import robot
-from pushlab.episode.config import EpisodeConfig
-from pushlab.episode.runner import make_controller
-from pushlab.state import JointCommand
 from pushlab.vocabulary import SensorProfile
-from pushlab.world.physics import World
 
+#: The stiff servo gains that hold the standing pose.
 KP, KD = 400.0, 8.0
 
 
 def _standing_world(control_hz: int = 200, seed: int = 0, sensors: SensorProfile = SensorProfile.REALISTIC):
+    """A real world reset to the controller's standing pose, and a stiff-servo command that holds it."""
+    from pushlab import robot
+    from pushlab.episode.config import EpisodeConfig
+    from pushlab.episode.runner import make_controller
+    from pushlab.state import JointCommand
+    from pushlab.world.physics import World
+
     pose = make_controller(EpisodeConfig(steps=0, control_hz=control_hz)).initial_pose()
     world = World(control_hz=control_hz, sensors=sensors)
     readings = world.reset(pose, seed=seed)
