@@ -2,7 +2,8 @@
 
 For each strategy set and each of K gait phases, the exact-impulse push mode is bisected for the
 largest impulse after which the robot neither falls nor stops walking; the result is reported as
-a COM velocity change (impulse / mass). Next to it stand the analytic bounds of
+the COM velocity change that push caused, measured on the plant over the push (``delta_v_mps``
+of its record), next to the impulse. Next to it stand the analytic bounds of
 ``pushlab.control.recovery.capturability`` at the same phases (the capture point's nominal offset from the stance
 sole taken from an unpushed run).
 """
@@ -54,21 +55,31 @@ def probe_config(probe: Probe, impulse: float) -> EpisodeConfig:
     )
 
 
+def trial(probe: Probe, impulse: float) -> tuple[bool, float]:
+    """(recovered, the COM velocity change the push caused along its direction, measured)."""
+    push = run_episode(probe_config(probe, impulse)).summary()["pushes"][0]
+    return bool(push["recovered"]), float(push["delta_v_mps"])
+
+
 def recovers(probe: Probe, impulse: float) -> bool:
-    return bool(run_episode(probe_config(probe, impulse)).summary()["pushes"][0]["recovered"])
+    return trial(probe, impulse)[0]
 
 
-def largest_recoverable_impulse(probe: Probe) -> float:
+def largest_recoverable_impulse(probe: Probe) -> tuple[float, float]:
+    """(the largest recovered impulse, N s, and the COM velocity change it caused, m/s)."""
     lo, hi = 0.0, MAX_IMPULSE_NS
-    if recovers(probe, hi):
-        return hi
+    ok, dv = trial(probe, hi)
+    if ok:
+        return hi, dv
+    lo_dv = 0.0
     for _ in range(BISECTION_ITERATIONS):
         mid = 0.5 * (lo + hi)
-        if recovers(probe, mid):
-            lo = mid
+        ok, dv = trial(probe, mid)
+        if ok:
+            lo, lo_dv = mid, dv
         else:
             hi = mid
-    return lo
+    return lo, lo_dv
 
 
 def nominal_offsets(gait: str, times: list[float], angle_deg: float,
@@ -115,7 +126,7 @@ def level_calibration(gait: str, per_phase: dict, mass: float, angle_deg: float 
     """
     out = {}
     for level, impulse in level_impulses(gait, angle_deg, sensors).items():
-        dv = impulse / mass
+        dv = impulse / mass  # derived: the LIPM's velocity change for this impulse, the bounds' own unit
         bands = {t: band(dv, entry["analytic"]) for t, entry in per_phase.items()}
         counts = {name: sum(b == name for b in bands.values()) for name in (*BANDS, BEYOND)}
         out[level] = {"impulse_ns": impulse, "dv_mps": dv, "band_per_phase": bands, "phases_per_band": counts}
@@ -128,16 +139,17 @@ def boundary(gait: str = DEFAULT_GAIT, angle_deg: float = 0.0, phases: int = 8, 
     times = push_times(gait, phases)
     probes = [Probe(gait, s, t, angle_deg, sensors) for s in StrategySet for t in times]
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        impulses = list(pool.map(largest_recoverable_impulse, probes))
+        found = list(pool.map(largest_recoverable_impulse, probes))
     from pushlab.control.controller import WalkingController  # z_c of the gait, as the controller uses it
 
     z_c = WalkingController(gait, steps=0).z_c
     offsets = nominal_offsets(gait, times, angle_deg, sensors)
     per_phase: dict[str, dict] = {}
-    for probe, impulse in zip(probes, impulses, strict=True):
+    for probe, (impulse, dv) in zip(probes, found, strict=True):
         key = f"{probe.time_s:.3f}"
-        entry = per_phase.setdefault(key, {"measured": {}, "analytic": None})
-        entry["measured"][probe.strategies] = impulse / mass
+        entry = per_phase.setdefault(key, {"measured": {}, "impulse_ns": {}, "analytic": None})
+        entry["measured"][probe.strategies] = dv  # measured on the plant, not impulse / mass
+        entry["impulse_ns"][probe.strategies] = impulse
     for t in times:
         offset, double = offsets[t]
         b = bounds(z_c, angle_deg, double_support=double, step_width=GAITS[gait].step_width)

@@ -110,15 +110,18 @@ class World:
         """The physics of one control period under ``cmd`` (pushes included).
 
         The sensors sample every physics step: ``mj_step`` leaves the sensor values of the state
-        it started from, so the samples of steps 2..n and of the final ``mj_forward`` are the
-        states at t0 + 1 .. t0 + n physics steps (t0's own sample closed the previous tick)."""
+        it started from (and qpos / qvel of the next one), so a sample takes the joints before
+        steps 2..n and the sensor values after them, and the final ``mj_forward`` gives the last:
+        the states at t0 + 1 .. t0 + n physics steps (t0's own sample closed the previous tick)."""
         m, d = self.model, self.data
         self.apply(cmd)
         self.delivery.start()
         for i in range(self.nstep):
+            if i > 0:
+                self.sensors.capture_joints(d)
             mujoco.mj_step(m, d)
             if i > 0:
-                self.sensors.capture(d)
+                self.sensors.capture(d, joints=False)
         self.delivery.update()
         mujoco.mj_forward(m, d)
         self.sensors.capture(d)

@@ -125,11 +125,22 @@ class SensorSuite:
         row[_Q] = data.qpos[self.qadr]
         row[_QD] = data.qvel[self.vadr]
 
-    def capture(self, data: mujoco.MjData) -> None:
-        """Store the exact values of the sensors after one physics step (``n`` per control tick)."""
+    def capture_joints(self, data: mujoco.MjData) -> None:
+        """The joint state of the next sample (``mj_step`` moves qpos past its sensor values)."""
+        raw = self._raw[self._i]
+        raw[_Q] = data.qpos[self.qadr]
+        raw[_QD] = data.qvel[self.vadr]
+
+    def capture(self, data: mujoco.MjData, joints: bool = True) -> None:
+        """Store the exact sensor values of one physics step (``n`` per control tick); with
+        ``joints=False`` the joint state of the sample was taken before by ``capture_joints``."""
         if self._i >= self.n:
             raise RuntimeError(f"more than {self.n} samples in one control tick")
-        self._sample_into(self._raw[self._i], data)
+        raw = self._raw[self._i]
+        raw[0:18] = data.sensordata[self._sensor_idx]
+        if joints:
+            raw[_Q] = data.qpos[self.qadr]
+            raw[_QD] = data.qvel[self.vadr]
         self._i += 1
 
     def end_tick(self) -> None:

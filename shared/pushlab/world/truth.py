@@ -21,7 +21,7 @@ class GroundTruth:
     base_pos: list[float]  # trunk position, world, m
     base_quat: list[float]  # trunk orientation (w, x, y, z)
     base_linvel: list[float]  # trunk linear velocity, world, m/s
-    base_angvel: list[float]  # trunk angular velocity, world, rad/s
+    base_angvel: list[float]  # trunk angular velocity, trunk frame (MuJoCo's free joint), rad/s
     com: list[float]  # robot centre of mass, world, m
     com_vel: list[float]  # m/s
     foot_force: list[float]  # normal contact force [left, right], N

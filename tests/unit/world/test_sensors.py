@@ -169,14 +169,11 @@ def test_standing_imu_noise_and_bias_follow_the_datasheet_figures(runs, channel,
 
 CHANNEL_DELAY = {"q": FIG.encoder_delay, "gyro": FIG.imu_delay, "accel": FIG.imu_delay,
                  "ankle_force": FIG.ft_delay, "ankle_torque": FIG.ft_delay}
-ENCODER_LAG_BUG = pytest.mark.xfail(strict=True, reason=(
-    "world/sensors.py SensorSuite._sample_into reads data.qpos/qvel after mj_step, one physics step "
-    "later than data.sensordata: below 1 kHz the encoders arrive with no latency, not 1 ms"))
 
 
 @pytest.mark.parametrize(("control_hz", "channel"), [
     *[(PHYSICS_HZ, c) for c in CHANNEL_DELAY],
-    *[pytest.param(hz, c, marks=ENCODER_LAG_BUG) if c == "q" else (hz, c) for hz in (200, 100) for c in CHANNEL_DELAY],
+    *[(hz, c) for hz in (200, 100) for c in CHANNEL_DELAY],
 ])
 def test_each_realistic_channel_lags_by_its_documented_delay(runs, control_hz, channel):
     rms = _shift_rms(runs, control_hz, channel)
