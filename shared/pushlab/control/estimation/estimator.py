@@ -16,6 +16,7 @@ these sensors). The walk is planned in that frame and re-anchored where the feet
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +30,9 @@ from pushlab.control.estimation.odometry import LegOdometry
 from pushlab.control.estimation.wrench import foot_model, ground_reaction
 from pushlab.state import SensorReadings
 
+#: The specific force handed on (push detection) is the mean over this many of the latest IMU
+#: samples (10 ms at 1 kHz): a push acts for 10 ms or more, a touchdown's impact spike for less.
+ACCEL_WINDOW_SAMPLES = 10
 #: A loaded foot's kinematics are fully trusted from this normal force up (N).
 FULL_TRUST_N = 150.0
 _GRAVITY = np.array([0.0, 0.0, -GRAVITY])
@@ -44,7 +48,7 @@ class Estimate:
     base_quat: np.ndarray  # (w, x, y, z)
     base_linvel: np.ndarray
     base_angvel: np.ndarray  # world frame
-    accel: np.ndarray  # specific force, IMU frame: the mean of the tick's samples (decimation)
+    accel: np.ndarray  # specific force, IMU frame: the mean of the last ACCEL_WINDOW_SAMPLES samples
     com: np.ndarray
     com_vel: np.ndarray
     foot_force: list[float]  # normal force [left, right], N
@@ -74,6 +78,7 @@ class StateEstimator:
         self.contacts = [ContactDetector(control_dt) for _ in robot.LEGS]
         self.attitude = AttitudeFilter(np.array([1.0, 0.0, 0.0, 0.0]), 1.0 / PHYSICS_HZ)
         self.odometry: LegOdometry | None = None
+        self._recent_accel: deque[np.ndarray] = deque(maxlen=ACCEL_WINDOW_SAMPLES)
 
     def update(self, r: SensorReadings) -> Estimate:
         accel = np.asarray(r.accel, dtype=float)
@@ -96,7 +101,9 @@ class StateEstimator:
         if not first:
             odo.predict(acc_world, self.dt, trust)
         odo.correct(rel_pos, rel_vel, trust)
-        return self._estimate(r, rot, omega_world, accel.mean(axis=0), normal, cops, feet_rot, contact)
+        self._recent_accel.extend(accel)
+        mean_accel = np.mean(self._recent_accel, axis=0)
+        return self._estimate(r, rot, omega_world, mean_accel, normal, cops, feet_rot, contact)
 
     def _feet(self, r: SensorReadings, rot: np.ndarray):
         forces, cops, feet_rot = [], [], []
