@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from pushlab.world.support import classify_region, convex_polygon, signed_distance, sole_corners, support_polygon
+from pushlab.support import classify_region, convex_polygon, signed_distance, sole_corners, support_polygon
 
 HL, HW = 0.12, 0.06
 
