@@ -66,7 +66,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         control_hz=int(cfg.control_hz),
         config=config_json(cfg.to_dict()),
         push_level=trial.push_level or NO_LABEL,
-        region=region_label(log["t"], row["region_ticks"], t_push, fallen) if trial.kind == "push" else NO_LABEL,
+        region=region_label(row["t"], row["region_ticks"], t_push, fallen) if trial.kind == "push" else NO_LABEL,
         impulse=_num(p.get("impulse_ns", p.get("impulse"))),
         push_time=_num(t_push),
         phase=trial.phase,
