@@ -20,6 +20,7 @@ from pushlab.episode.config import EpisodeConfig
 from pushlab.episode.estimation import EstimationScore
 from pushlab.episode.log import HASHED_FIELDS, EpisodeLogger
 from pushlab.state import JointCommand, SensorReadings
+from pushlab.vocabulary import Strategy
 from pushlab.world.measurement import ZmpMeasurement
 from pushlab.world.physics import World
 from pushlab.world.pushes import PushSpec
@@ -107,7 +108,8 @@ class EpisodeSim:
         """One control period under ``cmd``; ends the episode on a fall or when ``cmd.done``."""
         if self.wall_start is None:
             self.wall_start = time.perf_counter()
-        self.estimation.add(self.truth, cmd)
+        if cmd.strategy != Strategy.HOLD:  # the sim's own hold carries no fresh estimate
+            self.estimation.add(self.truth, cmd)
         self.flush(cmd)
         self.state = self.world.step(cmd)
         self._pending, self._meas, self._logged = cmd, None, False

@@ -10,8 +10,9 @@ drawn from ``seed`` alone, so an episode is reproducible and another seed is ano
 Figures of the ``realistic`` profile (``../shared/control-notes.md`` has the sources):
 
 - gyro, Bosch BMI088: 0.014 deg/s/sqrt(Hz) over a 116 Hz noise bandwidth gives 2.6e-3 rad/s per
-  sample; a constant bias of sigma 1.7e-3 rad/s (0.1 deg/s, after the turn-on calibration) and a
-  random walk of 1e-6 rad/s/sqrt(s); 2 ms latency;
+  sample; a constant bias of sigma 1e-4 rad/s: what the power-on standstill calibration leaves of
+  the part's +-1 deg/s turn-on offset (2 s at 1 kHz average the noise to 5.8e-5 rad/s; rounded up
+  for temperature drift), and a random walk of 1e-6 rad/s/sqrt(s); 2 ms latency;
 - accelerometer, BMI088: 160-190 ug/sqrt(Hz) over 280 Hz gives 0.029 m/s^2 per sample; bias
   sigma 0.02 m/s^2, random walk 1e-4 m/s^2/sqrt(s); 2 ms latency;
 - joint encoders, 17-bit absolute (RLS AksIM-2 class): rounded to 2 pi / 2^17 = 4.8e-5 rad; the
