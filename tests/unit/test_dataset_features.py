@@ -16,7 +16,11 @@ T = 600
 DT = 1 / 200
 
 
-def synthetic_log(seed: int = 0, spike_at: int | None = None) -> dict[str, np.ndarray]:
+def synthetic_log(seed: int = 0, spike_at: int | None = None,
+                  truth_spike_at: int | None = None) -> dict[str, np.ndarray]:
+    """An episode log with the real log's keys: the sensor (``enc_*``, ``accel``, ``gyro``) and
+    estimate (``est_*``) columns the dataset reads, and ground-truth columns (``q``, ``com``, ...)
+    that differ from them, so a feature that read ground truth would show."""
     rng = np.random.default_rng(seed)
     t = np.arange(T) * DT
     w = 2 * np.pi / F.CYCLE_S
@@ -26,14 +30,20 @@ def synthetic_log(seed: int = 0, spike_at: int | None = None) -> dict[str, np.nd
     if spike_at is not None:  # a ball impact: an acceleration spike and a COM velocity step
         acc[spike_at : spike_at + 3, 0] += 50.0
         com_vel[spike_at + 1 :, 0] += 0.3
+    true_com_vel = np.zeros((T, 3))
+    if truth_spike_at is not None:
+        true_com_vel[truth_spike_at + 1 :, 0] += 0.3
     zmp = 0.01 * rng.standard_normal((T, 2))
     zmp[5] = np.nan  # no contact at one tick
     support = np.array(["left"] * T, dtype=object)
     support[:100] = "double"
+    com = np.c_[np.zeros((T, 2)), 0.6 * np.ones(T)]
     return {
-        "t": t, "q": q, "qd": np.gradient(q, DT, axis=0), "zmp": zmp, "zmp_ref": np.zeros((T, 2)),
-        "com": np.c_[np.zeros((T, 2)), 0.6 * np.ones(T)], "com_vel": com_vel,
-        "capture_point": np.zeros((T, 2)), "accel": acc, "gyro": np.zeros((T, 3)),
+        "t": t, "enc_q": q, "enc_qd": np.gradient(q, DT, axis=0), "est_zmp": zmp, "zmp_ref": np.zeros((T, 2)),
+        "est_com": com, "est_com_vel": com_vel, "est_capture_point": np.zeros((T, 2)), "accel": acc,
+        "gyro": np.zeros((T, 3)),
+        "q": q + 1.0, "qd": np.zeros((T, 12)), "zmp": np.zeros((T, 2)), "com": com + 1.0, "com_vel": true_com_vel,
+        "capture_point": np.ones((T, 2)),
         "region": np.array(["single_support_safe"] * T, dtype=object),
         "strategy": np.array(["walk"] * T, dtype=object), "support": support,
     }
@@ -62,6 +72,17 @@ def test_push_detected_from_accelerometer_not_from_labels():
     assert F.push_features(ep)[F.PUSH_FEATURES.index("impact_dv")] == pytest.approx(0.3)
     row2 = {k: v for k, v in row.items() if k not in ("push_level", "region", "push_time", "impulse")}
     np.testing.assert_array_equal(F.episode_features("push", row), F.episode_features("push", row2))
+
+
+def test_features_read_the_sensor_and_estimate_columns_never_ground_truth():
+    from_estimate = F.parse_episode(synthetic_row(spike_at=500))
+    from_truth = F.parse_episode(synthetic_row(truth_spike_at=300))  # a jump only the simulator saw
+    assert abs(F.detect_push(from_estimate) - 500) <= 1
+    assert F.push_features(from_truth)[F.PUSH_FEATURES.index("impact_dv")] == pytest.approx(0.0)
+    row = synthetic_row()
+    log = synthetic_log()
+    np.testing.assert_array_equal(row["left_knee"], log["enc_q"][:, 3])  # encoders, not the true q (+1 rad)
+    assert row["com_z"][0] == pytest.approx(0.6) and row["capture_point_x"][0] == 0.0
 
 
 @pytest.mark.parametrize(
