@@ -53,26 +53,27 @@ def _push(strategies: str, level: str, t: float, gait: str = "normal", impulse_n
     return run_episode(cfg).summary()["pushes"][0]
 
 
-def test_the_ankles_alone_save_a_medium_push_that_topples_the_bare_walk():
-    # early single support: the capture point is only 3.6 cm ahead of the stance sole
-    assert not _push("none", "medium", 2.6)["recovered"]
-    p = _push("ankle", "medium", 2.6)
+def test_the_ankles_alone_save_a_push_that_topples_the_bare_walk():
+    # 10 N s early in single support, realistic sensing: the bare walk falls from 8 N s on (at
+    # 8-12 N s on a 1 N s grid), the ankles take all of them
+    assert not _push("none", "impulse", 2.6, impulse_ns=10.0)["recovered"]
+    p = _push("ankle", "impulse", 2.6, impulse_ns=10.0)
     assert p["recovered"] and p["strategy"] == "ankle"
 
 
 def test_the_hip_saves_a_push_the_ankles_cannot():
-    # 13.5 N s (0.43 m/s) early in single support: the ankles fall from 13 N s on, with the hip
-    # the walk takes up to 14 N s (measured on a 0.5 N s grid)
-    assert not _push("ankle", "impulse", 2.6, impulse_ns=13.5)["recovered"]
-    p = _push("ankle+hip", "impulse", 2.6, impulse_ns=13.5)
+    # 13 N s early in single support, realistic sensing: the ankles fall from 12.5 N s on, with the
+    # hip the walk takes up to 13.5 N s (measured on a 0.5 N s grid)
+    assert not _push("ankle", "impulse", 2.6, impulse_ns=13.0)["recovered"]
+    p = _push("ankle+hip", "impulse", 2.6, impulse_ns=13.0)
     assert p["recovered"] and p["strategy"] == "hip" and p["steps_taken"] == 0
 
 
 def test_a_capture_step_saves_a_push_ankles_and_hip_cannot():
-    # 16 N s (0.51 m/s) early in single support: ankles and hip fall from 15 N s on, a step
-    # takes 15 - 17 N s
-    assert not _push("ankle+hip", "impulse", 3.4, impulse_ns=16.0)["recovered"]
-    p = _push("ankle+hip+step", "impulse", 3.4, impulse_ns=16.0)
+    # 21 N s late in a step (3.0 s), realistic sensing: ankles and hip take 18 and fall at 20 and
+    # 21 N s, one capture step takes 20-22 N s
+    assert not _push("ankle+hip", "impulse", 3.0, impulse_ns=21.0)["recovered"]
+    p = _push("ankle+hip+step", "impulse", 3.0, impulse_ns=21.0)
     assert p["recovered"] and p["strategy"] == "step" and p["steps_taken"] >= 1
 
 

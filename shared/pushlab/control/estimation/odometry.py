@@ -23,6 +23,8 @@ FOOT_AIR_PROCESS = 1.0  # m / sqrt(s) of a foot in the air (free)
 KIN_POS_NOISE = 0.002  # m: encoder noise and model error through the leg
 KIN_VEL_NOISE = 0.3  # m/s
 HEIGHT_NOISE = 0.002  # m
+#: m/s: a loaded leg's velocity measurement this far from the prediction is an outlier (slip, impact).
+SLIP_GATE_MPS = 0.15
 #: How much less a foot's terms count with no trust (Cheetah's factor 1 + 100 (1 - trust)).
 DISTRUST = 100.0
 
@@ -71,14 +73,15 @@ class LegOdometry:
         """Fuse the legs: ``rel_pos[i] = R r_i`` and ``rel_vel[i] = R (omega x r_i + r_i')`` (world).
 
         A foot in the air (trust 0) gives only its position relative to the trunk."""
-        loaded = tuple(k > 0.0 for k in trust)
+        v = self.x[3:6]
+        loaded = tuple(k > 0.0 and _agrees(-rel_vel[i], v) for i, k in enumerate(trust))
         H = _measurement_matrix(loaded)
         z, r = [], []
-        for i, k in enumerate(trust):
+        for i in range(len(trust)):
             z.append(-rel_pos[i])
             r.append(_POS_R)
             if loaded[i]:
-                scale = 1.0 + DISTRUST * (1.0 - k)
+                scale = 1.0 + DISTRUST * (1.0 - trust[i])
                 z.append(-rel_vel[i])
                 z.append(_ZERO)
                 r.append(_VEL_HEIGHT_R * scale)
@@ -90,6 +93,13 @@ class LegOdometry:
         self.x = self.x + K @ (z - H @ self.x)
         ikh = _I12 - K @ H
         self.P = ikh @ P @ ikh.T + (K * r) @ K.T
+
+
+def _agrees(measured: np.ndarray, predicted: np.ndarray) -> bool:
+    """The innovation gate: a leg whose velocity disagrees with the prediction by more than
+    ``SLIP_GATE_MPS`` is slipping, bouncing or landing, and is not a stance leg this tick."""
+    d = measured - predicted
+    return float(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) <= SLIP_GATE_MPS * SLIP_GATE_MPS
 
 
 _I12 = np.eye(12)
