@@ -138,9 +138,10 @@ def test_heading_control_turns_the_stance_hip_against_the_trunk_yaw():
 def test_the_controller_walks_its_plan_and_reports_the_supervisors_strategy():
     from pushlab.episode.runner import Episode, EpisodeConfig
 
-    # a push from behind that takes a capture step (realistic sensing: 14 N s recovers, 15 falls)
+    # a push from behind that takes a capture step (realistic sensing: ankles and hip fall at 20 and
+    # 21 N s at 3.0 s, one capture step takes 20-22 N s)
     ep = Episode(EpisodeConfig(gait="normal", steps=8, seed=0, sensors="realistic",
-                               pushes=[{"level": "impulse", "time_s": 3.4, "impulse_ns": 13.0}]))
+                               pushes=[{"level": "impulse", "time_s": 3.0, "impulse_ns": 21.0}]))
     modes, strategies = [], []
     while ep.tick():
         modes.append(ep.controller.supervisor.s.mode)
