@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from pushlab.state import JointCommand
 from pushlab.world.truth import GroundTruth
 
@@ -23,9 +21,14 @@ def _quat_angle(a, b) -> float:
     return 2.0 * math.acos(min(1.0, dot))
 
 
-def _tilt(quat) -> np.ndarray:
+def _tilt(quat) -> tuple[float, float, float]:
+    """The body's up axis in the world, ``R e_z``."""
     w, x, y, z = quat
-    return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])  # R e_z
+    return 2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)
+
+
+def _sq(a, b) -> float:
+    return sum((x - y) * (x - y) for x, y in zip(a, b, strict=True))
 
 
 class EstimationScore:
@@ -37,11 +40,12 @@ class EstimationScore:
 
     def add(self, truth: GroundTruth, cmd: JointCommand) -> None:
         s = self._sums
-        s["base_vel"] += float(np.sum(np.subtract(cmd.est_base_linvel, truth.base_linvel) ** 2))
-        s["com_vel"] += float(np.sum(np.subtract(cmd.est_com_vel, truth.com_vel) ** 2))
-        s["com_pos"] += float(np.sum(np.subtract(cmd.est_com, truth.com) ** 2))
+        s["base_vel"] += _sq(cmd.est_base_linvel, truth.base_linvel)
+        s["com_vel"] += _sq(cmd.est_com_vel, truth.com_vel)
+        s["com_pos"] += _sq(cmd.est_com, truth.com)
         s["orientation"] += _quat_angle(cmd.est_base_quat, truth.base_quat) ** 2
-        cos_tilt = float(np.dot(_tilt(cmd.est_base_quat), _tilt(truth.base_quat)))
+        a, b = _tilt(cmd.est_base_quat), _tilt(truth.base_quat)
+        cos_tilt = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
         s["tilt"] += math.acos(min(1.0, max(-1.0, cos_tilt))) ** 2
         self.n += 1
 
