@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 #: Detection thresholds (documented in the README; false detections are tested over 60 s walks).
-ACCEL_THRESHOLD = 6.0  # m/s^2 of horizontal pelvis acceleration beyond the pattern's
+ACCEL_THRESHOLD = 7.0  # m/s^2 of horizontal pelvis acceleration beyond the pattern's (10 ms mean)
 CP_THRESHOLD_M = 0.04  # capture-point error against the pattern
 CP_GROWTH_MPS = 0.15  # ... and growing at least this fast
 DETECT_REFRACTORY_S = 0.6
