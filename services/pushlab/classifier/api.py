@@ -14,6 +14,7 @@ from concurrent.futures import Executor
 from contextlib import asynccontextmanager, nullcontext
 
 from fastapi import FastAPI
+from fastapi_offline import FastAPIOffline
 
 from pushlab.analysis.model_store import ModelStore
 from pushlab.classifier.jobs import TrainingJobs
@@ -61,7 +62,8 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     settings = settings or Settings()
     registry = ModelRegistry(ModelStore(settings.models))
     metrics = ServiceMetrics.create()
-    app = FastAPI(title=TITLE, version=API_VERSION, lifespan=_lifespan(_zenoh_config(settings)))
+    # /docs and /redoc serve Swagger UI and ReDoc from the package, not a CDN (labs run offline).
+    app = FastAPIOffline(title=TITLE, version=API_VERSION, lifespan=_lifespan(_zenoh_config(settings)))
     app.state.settings = settings
     app.state.registry = registry
     app.state.metrics = metrics
