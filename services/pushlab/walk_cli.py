@@ -74,6 +74,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     b.add_argument("--workers", type=int, default=2)
     add_sensors_argument(b)
     b.add_argument("--json", action="store_true")
+    add_boundary_plot_arguments(b)
     b.set_defaults(func=_boundary)
     c = sub.add_parser("compare-strategy-choice",
                        help="recovery with the analytic strategy choice vs the classifier's predicted level")
@@ -82,6 +83,19 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     c.add_argument("--steps", type=int, default=12)
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=_compare_choice)
+
+
+def add_boundary_plot_arguments(b: argparse.ArgumentParser) -> None:
+    """``--plot``, ``--from-json``, ``--compare``, ``--compare-layout`` of ``pushlab boundary``."""
+    b.add_argument("--plot", metavar="FILE.png", default=None,
+                   help="draw the per-phase boundaries with the analytic bounds to a PNG")
+    b.add_argument("--from-json", metavar="RESULT.json", default=None,
+                   help="read a saved `pushlab boundary --json` result instead of running episodes "
+                        "(--gait, --direction, --phases, --sensors are then the file's)")
+    b.add_argument("--compare", metavar="OTHER.json", default=None,
+                   help="a second saved result drawn with the first (e.g. ideal against realistic sensing)")
+    b.add_argument("--compare-layout", default=None, metavar="LAYOUT",
+                   help="side-by-side (the second result in its own panel; default) or overlay (over the first)")
 
 
 def config_from_args(args: argparse.Namespace) -> EpisodeConfig:
@@ -156,23 +170,66 @@ def format_summary(s: dict) -> str:
 
 
 def _boundary(args: argparse.Namespace) -> int:
-    from pushlab.analysis.boundary import boundary
-
     if args.phases < 1:
         print("pushlab boundary: --phases must be >= 1", file=sys.stderr)
         return 2
-    result = boundary(args.gait, args.direction, args.phases, args.workers, args.sensors)
-    if args.json:
-        print(json.dumps(result))
+    if (args.compare or args.compare_layout) and not args.plot:
+        print("pushlab boundary: --compare and --compare-layout draw a picture: give --plot FILE.png", file=sys.stderr)
+        return 2
+    try:
+        compare, layout = _boundary_compare(args)  # checked before a long measurement starts
+        result = _boundary_result(args)
+    except (ValueError, OSError) as exc:
+        print(f"pushlab boundary: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(result) if args.json else format_boundary(result))
+    if not args.plot:
         return 0
-    print(f"gait {result['gait']}, push at {result['direction_deg']:.0f} deg, {result['phases']} phases, "
-          f"{result['sensors']} sensors (COM dv, m/s)")
-    print("analytic (walking, min over phases): " + ", ".join(f"{k} {v:.3f}" for k, v in result["analytic"].items()))
-    print("measured (min over phases):          " + ", ".join(f"{k} {v:.3f}" for k, v in result["measured"].items()))
-    for level, cal in result["levels"].items():
-        bands = ", ".join(f"{k} {n}" for k, n in cal["phases_per_band"].items() if n)
-        print(f"level {level}: COM dv {cal['dv_mps']:.3f} m/s, phases per analytic band: {bands}")
+    from pushlab.analysis.boundary_plot import plot_boundary
+
+    try:
+        path = plot_boundary(result, args.plot, compare, layout)
+    except OSError as exc:
+        print(f"pushlab boundary: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
     return 0
+
+
+def _boundary_compare(args: argparse.Namespace) -> tuple[dict | None, str]:
+    """The ``--compare`` result (None without one) and the checked ``--compare-layout``."""
+    if not args.plot:
+        return None, ""
+    from pushlab.analysis.boundary_plot import LAYOUTS, load_result
+
+    layout = args.compare_layout or LAYOUTS[0]
+    if layout not in LAYOUTS:
+        raise ValueError(f"--compare-layout must be one of {', '.join(LAYOUTS)}: {layout!r}")
+    return (load_result(args.compare) if args.compare else None), layout
+
+
+def _boundary_result(args: argparse.Namespace) -> dict:
+    """The saved result of ``--from-json``, or a new measurement."""
+    if args.from_json:
+        from pushlab.analysis.boundary_plot import load_result
+
+        return load_result(args.from_json)
+    from pushlab.analysis.boundary import boundary
+
+    return boundary(args.gait, args.direction, args.phases, args.workers, args.sensors)
+
+
+def format_boundary(result: dict) -> str:
+    lines = [
+        f"gait {result['gait']}, push at {result['direction_deg']:.0f} deg, {result['phases']} phases, "
+        f"{result['sensors']} sensors (COM dv, m/s)",
+        "analytic (walking, min over phases): " + ", ".join(f"{k} {v:.3f}" for k, v in result["analytic"].items()),
+        "measured (min over phases):          " + ", ".join(f"{k} {v:.3f}" for k, v in result["measured"].items()),
+    ]
+    for level, cal in result.get("levels", {}).items():
+        bands = ", ".join(f"{k} {n}" for k, n in cal["phases_per_band"].items() if n)
+        lines.append(f"level {level}: COM dv {cal['dv_mps']:.3f} m/s, phases per analytic band: {bands}")
+    return "\n".join(lines)
 
 
 COMPARE_TIMES_S = (2.0, 2.2, 2.4, 2.6, 2.8)  # five phases of a step of the default gait
