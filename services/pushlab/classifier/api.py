@@ -10,18 +10,17 @@ from __future__ import annotations
 
 import sys
 from collections.abc import AsyncIterator
+from concurrent.futures import Executor
 from contextlib import asynccontextmanager, nullcontext
 
 from fastapi import FastAPI
-from fastapi.exceptions import RequestValidationError
 
 from pushlab.analysis.model_store import ModelStore
 from pushlab.classifier.docs import offline_app
 from pushlab.classifier.jobs import TrainingJobs
-from pushlab.classifier.limits import add_limits
+from pushlab.classifier.limits import BodyLimit
 from pushlab.classifier.metrics import ServiceMetrics
-from pushlab.classifier.registry import ModelRegistry, after_training
-from pushlab.classifier.responses import validation_error
+from pushlab.classifier.registry import ModelRegistry
 from pushlab.classifier.routes import ROUTERS
 from pushlab.classifier.settings import Settings
 
@@ -57,8 +56,9 @@ def _lifespan(zenoh_conf):
     return lifespan
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """The service for ``settings``; training jobs run one at a time in a spawned worker process."""
+def create_app(settings: Settings | None = None, executor: Executor | None = None) -> FastAPI:
+    """The service for ``settings``; training jobs run on ``executor`` (default: one spawned
+    worker process, started by the first job)."""
     settings = settings or Settings()
     registry = ModelRegistry(ModelStore(settings.models))
     metrics = ServiceMetrics.create()
@@ -66,10 +66,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.registry = registry
     app.state.metrics = metrics
-    app.state.jobs = TrainingJobs(settings.models, settings.max_queued_jobs,
-                                  on_done=lambda job: metrics.models.set(after_training(registry, job)))
-    add_limits(app, settings, metrics)
-    app.add_exception_handler(RequestValidationError, validation_error)
+    app.state.jobs = TrainingJobs(settings.models, executor, on_done=lambda: metrics.models.set(registry.reload()))
+    app.add_middleware(BodyLimit, max_body=settings.max_body)
     for router in ROUTERS:
         app.include_router(router)
     return app
@@ -81,5 +79,4 @@ def serve(settings: Settings, app: FastAPI | None = None) -> None:
 
     app = app if app is not None else create_app(settings)
     print(f"classifier on http://{settings.host}:{settings.port} (models: {settings.models})", file=sys.stderr)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning", access_log=False,
-                limit_concurrency=settings.limit_concurrency, timeout_keep_alive=settings.timeout_keep_alive)
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning", access_log=False)
