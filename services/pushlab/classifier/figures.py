@@ -1,6 +1,7 @@
-"""The paper's Figs. 10 and 11 as a Rerun recording beside the model (the only Rerun import of
-the classifier): a PCA of the selected features coloured by cluster and by true label, the
-centroids, and the confusion matrix."""
+"""The paper's Figs. 10 and 11 beside the model: a Rerun recording (the only Rerun import of the
+classifier) and the same pictures as PNG for a paper or a README: a PCA of the selected features
+coloured by cluster and by true label with the centroids (``pca_clusters.png``), and the held-out
+confusion matrix (``confusion_matrix.png``)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,11 @@ from pathlib import Path
 import numpy as np
 
 from pushlab.analysis.model import Model
+from pushlab.analysis.plotting import new_figure, save_png
 
 APP_ID = "pushlab_classifier"
+CONFUSION_PNG = "confusion_matrix.png"
+PCA_PNG = "pca_clusters.png"
 PALETTE = np.array(
     [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75]],
     dtype=np.uint8,
@@ -67,3 +71,71 @@ def record_figures(path: Path, model: Model, Ztr, ytr, ctr, Zte, yte, cte, held:
     _log_confusion(rec, rr, model, np.asarray(held["confusion"]), held)
     rec.flush()
     rec.disconnect()  # closes the file before the model folder is renamed into place
+    write_confusion_png(path.parent / CONFUSION_PNG, model, held)
+    write_pca_png(path.parent / PCA_PNG, model, (Ztr, ytr, ctr), (Zte, yte, cte), held)
+
+
+def _scores_line(held: dict) -> str:
+    return f"held-out accuracy {held['accuracy']:.3f}, ARI {held['ari']:.3f}, NMI {held['nmi']:.3f} (n = {held['n']})"
+
+
+def write_confusion_png(path: Path, model: Model, held: dict) -> Path:
+    """The held-out confusion matrix: counts, shaded by the share of each true class (recall)."""
+    conf = np.asarray(held["confusion"], dtype=float)
+    classes = list(held.get("classes", model.labels))
+    share = conf / np.maximum(conf.sum(1, keepdims=True), 1.0)
+    size = 2.2 + 0.75 * len(classes)
+    fig = new_figure(size + 1.0, size)
+    ax = fig.add_subplot()
+    im = ax.imshow(share, cmap="Blues", vmin=0.0, vmax=1.0)
+    for (i, j), n in np.ndenumerate(conf):
+        ax.text(j, i, f"{int(n)}\n{100 * share[i, j]:.0f} %", ha="center", va="center", fontsize=8,
+                color="white" if share[i, j] > 0.6 else "black")
+    ticks = np.arange(len(classes))
+    ax.set_xticks(ticks, classes, rotation=30, ha="right")
+    ax.set_yticks(ticks, classes)
+    ax.set_xlabel("predicted label")
+    ax.set_ylabel("true label")
+    ax.set_title(f"{model.id}\n{_scores_line(held)}", fontsize=9)
+    fig.colorbar(im, ax=ax, label="share of the true class", shrink=0.8)
+    return save_png(fig, path)
+
+
+def write_pca_png(path: Path, model: Model, train: tuple, test: tuple, held: dict) -> Path:
+    """Train (dots) and held-out (crosses) episodes on the first two principal axes of the scaled
+    selected features, coloured by cluster (left) and by true label (right), with the centroids."""
+    Ztr = train[0]
+    mu, comp = pca_basis(Ztr)
+    total = float(np.var(Ztr - mu, axis=0).sum()) or 1.0
+    share = np.var((Ztr - mu) @ comp.T, axis=0) / total
+    classes = list(held.get("classes", model.labels))
+    color = {lab: _colors(i) / 255.0 for i, lab in enumerate(classes)}  # a cluster in its label's colour
+    fig = new_figure(11.0, 4.8)
+    axes = fig.subplots(1, 2, sharex=True, sharey=True)
+    for ax, by_cluster in zip(axes, (True, False), strict=True):
+        _scatter_split(ax, model, train, mu, comp, color, by_cluster, "o")
+        _scatter_split(ax, model, test, mu, comp, color, by_cluster, "x")
+        cen = (model.centroids - mu) @ comp.T
+        ax.scatter(cen[:, 0], cen[:, 1], marker="X", s=160, c=[color[lab] for lab in model.cluster_labels],
+                   edgecolors="black", linewidths=1.0, zorder=3)
+        ax.set_xlabel(f"principal axis 1 ({100 * share[0]:.0f} % of the variance)")
+        ax.set_title("by cluster (X: centroids)" if by_cluster else "by true label", fontsize=9)
+        ax.grid(True, color="0.92", linewidth=0.6)
+        ax.legend(fontsize=7, loc="best", markerscale=0.8)
+    axes[0].set_ylabel(f"principal axis 2 ({100 * share[1]:.0f} % of the variance)")
+    fig.suptitle(f"{model.id}: K-means on {len(model.features)} scaled features; dots train, crosses held out\n"
+                 f"{_scores_line(held)}", fontsize=10)
+    return save_png(fig, path)
+
+
+def _scatter_split(ax, model: Model, split: tuple, mu, comp, color: dict, by_cluster: bool, marker: str) -> None:
+    """One split's points by cluster or by true label (legend entries from the training dots only)."""
+    Z, y, c = split
+    p = (np.asarray(Z) - mu) @ comp.T
+    keys = np.asarray(c, dtype=int) if by_cluster else np.asarray(y, dtype=str)
+    for key in np.unique(keys):
+        lab = model.cluster_labels[int(key)] if by_cluster else str(key)
+        mask = keys == key
+        ax.scatter(p[mask, 0], p[mask, 1], s=18, marker=marker, c=[color.get(lab, (0.5, 0.5, 0.5))], alpha=0.8,
+                   linewidths=1.0, label=(f"cluster {int(key)} \u2192 {lab}" if by_cluster else lab)
+                   if marker == "o" else None)
