@@ -5,6 +5,7 @@ answering held-out episodes over REST and Zenoh; bad bodies; training over the A
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -22,6 +23,8 @@ from pushlab.classifier.client import ClassifierError, query
 from pushlab.transport.zenoh_config import free_port, loopback_endpoint
 
 PUSHLAB = [sys.executable, "-m", "pushlab.cli"]
+TOKEN = "integration-token"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
 GAIT_TRAIN, GAIT_TEST = 20, 10
 PUSH_TRAIN, PUSH_TEST = 24, 12
 #: Accuracy floors for these small datasets (the issue's targets are reported in docs/classifier.md).
@@ -51,7 +54,8 @@ class Server:
     def start(self) -> Server:
         cmd = PUSHLAB + ["serve", "classifier", "--port", str(self.port), "--models", str(self.models),
                          "--listen", loopback_endpoint(self.zport)]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        env = os.environ | {"PUSHLAB_CLASSIFIER_TOKEN": TOKEN, "PUSHLAB_CLASSIFIER_DATA_ROOT": str(self.models.parent)}
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
         t_end = time.time() + 60
         while time.time() < t_end:
             assert self.proc.poll() is None, self.proc.stderr.read().decode()
@@ -110,8 +114,9 @@ def test_before_any_model_the_service_is_not_ready(server):
 
 
 def test_train_over_the_api(server, data):
-    r = httpx.post(server.url + "/v1/models", json={"task": "gait", "dataset": str(data / "gait_train"),
-                                                     "test_dataset": str(data / "gait_test")})
+    body = {"task": "gait", "dataset": str(data / "gait_train"), "test_dataset": "gait_test", "promote": True}
+    assert httpx.post(server.url + "/v1/models", json=body).status_code == 401  # no token
+    r = httpx.post(server.url + "/v1/models", json=body, headers=AUTH)
     assert r.status_code == 202, r.text
     job = r.json()["job_id"]
     t_end = time.time() + 120
@@ -124,9 +129,10 @@ def test_train_over_the_api(server, data):
     assert httpx.get(server.url + "/readyz").json()["models"]["gait"] == j["model_id"]
     info = httpx.get(f"{server.url}/v1/models/{j['model_id']}").json()
     assert info["task"] == "gait" and info["metrics"]["held_out"]["n"] == GAIT_TEST
-    bad = httpx.post(server.url + "/v1/models", json={"task": "gait", "dataset": str(data / "nope")})
-    assert bad.status_code == 422
-    assert httpx.post(server.url + "/v1/models", json={"task": "walk", "dataset": "x"}).status_code == 422
+    for bad in ({"task": "gait", "dataset": str(data / "nope")}, {"task": "walk", "dataset": "x"},
+                {"task": "gait", "dataset": "/etc"}, {"task": "gait", "dataset": "x" * 300}):
+        r = httpx.post(server.url + "/v1/models", json=bad, headers=AUTH)
+        assert r.status_code == 422 and isinstance(r.json()["detail"], str), (bad, r.text)
 
 
 @pytest.mark.parametrize("task, kind", [("gait", "gait"), ("push", "push"), ("region", "push")])
@@ -134,7 +140,7 @@ def test_held_out_episodes_over_rest(server, data, task, kind):
     trained = _train_cli(data, task, kind)
     _check_figures(data / "models" / trained["id"] / "figures.rrd")
     server.stop()
-    server.start()  # the restarted service loads the new model as the task's default
+    server.start()  # the restarted service loads the new model, promoted by `pushlab train`, as the default
     rows = read_rows(data / f"{kind}_test")
     label_col = {"gait": "gait", "push": "push_level", "region": "region"}[task]
     body = {"task": task, "episodes": [_sensed_only(x) for x in rows]}

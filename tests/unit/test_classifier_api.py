@@ -1,10 +1,12 @@
-"""The classifier app's surface: its OpenAPI document is the one recorded before the routers
-(tests/data/classifier_openapi.json, taken from main with only the benchmark's ``/v1/ping``
-removed), one router per resource, and the benchmark's baseline lives in the benchmark."""
+"""The classifier app's surface: its OpenAPI document is the recorded one
+(tests/data/classifier_openapi.json; re-record it after a deliberate API change with
+``PUSHLAB_RECORD_OPENAPI=1 pytest tests/unit/test_classifier_api.py``), one router per resource,
+and the benchmark's baseline lives in the benchmark."""
 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from pushlab.classifier.api import create_app
@@ -17,8 +19,10 @@ def app(tmp_path):
     return create_app(Settings(models=tmp_path, zenoh=False))
 
 
-def test_openapi_is_unchanged_by_the_routers(tmp_path):
+def test_openapi_is_the_recorded_one(tmp_path):
     doc = json.loads(json.dumps(app(tmp_path).openapi()))
+    if os.environ.get("PUSHLAB_RECORD_OPENAPI") == "1":
+        OPENAPI.write_text(json.dumps(doc, indent=1, sort_keys=True))
     assert doc == json.loads(OPENAPI.read_text())
 
 
@@ -35,7 +39,8 @@ def test_one_router_per_resource():
               for m in (classify, models, jobs, health, metrics)}
     assert served == {
         "classify": (["classify"], ["/v1/classify"]),
-        "models": (["models"], ["/v1/models", "/v1/models", "/v1/models/{model_id}"]),
+        "models": (["models"], ["/v1/models", "/v1/models", "/v1/models/{model_id}",
+                                "/v1/models/{model_id}/promote"]),
         "jobs": (["models"], ["/v1/jobs/{job_id}"]),
         "health": (["health"], ["/livez", "/readyz"]),
         "metrics": (["health"], ["/metrics"]),

@@ -85,6 +85,10 @@ def test_classify_request_errors(tmp_path):
     assert e.value.status == 503
     ModelStore(tmp_path).save(make_model())
     reg.reload()
+    with pytest.raises(ClassifyError) as e:  # saved is not promoted
+        classify({"task": "gait", "features": [[0, 0]]}, reg)
+    assert e.value.status == 503 and "promoted" in e.value.detail
+    reg.promote("gait-v001-abc")
     out = classify({"task": "gait", "features": [[1.0, 0.0], [7.0, 0.0]]}, reg)
     assert [p["label"] for p in out["predictions"]] == ["x", "y"]
     assert out["predictions"][0]["model_id"] == "gait-v001-abc"
@@ -119,6 +123,7 @@ def test_single_vector_path_matches_numpy(tmp_path):
     ModelStore(tmp_path).save(m)
     reg = ModelRegistry(ModelStore(tmp_path))
     reg.reload()
+    reg.promote(m.id)
     small = classify({"task": "gait", "features": X[:2].tolist()}, reg)
     big = classify({"task": "gait", "features": X.tolist() * 2}, reg)  # 16 vectors: numpy path
     assert small["predictions"] == big["predictions"][:2] or all(

@@ -10,17 +10,18 @@ from __future__ import annotations
 
 import sys
 from collections.abc import AsyncIterator
-from concurrent.futures import Executor
 from contextlib import asynccontextmanager, nullcontext
 
 from fastapi import FastAPI
+from fastapi.exceptions import RequestValidationError
 
 from pushlab.analysis.model_store import ModelStore
 from pushlab.classifier.docs import offline_app
 from pushlab.classifier.jobs import TrainingJobs
-from pushlab.classifier.limits import BodyLimit
+from pushlab.classifier.limits import add_limits
 from pushlab.classifier.metrics import ServiceMetrics
-from pushlab.classifier.registry import ModelRegistry
+from pushlab.classifier.registry import ModelRegistry, after_training
+from pushlab.classifier.responses import validation_error
 from pushlab.classifier.routes import ROUTERS
 from pushlab.classifier.settings import Settings
 
@@ -56,9 +57,8 @@ def _lifespan(zenoh_conf):
     return lifespan
 
 
-def create_app(settings: Settings | None = None, executor: Executor | None = None) -> FastAPI:
-    """The service for ``settings``; training jobs run on ``executor`` (default: one spawned
-    worker process, started by the first job)."""
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The service for ``settings``; training jobs run one at a time in a spawned worker process."""
     settings = settings or Settings()
     registry = ModelRegistry(ModelStore(settings.models))
     metrics = ServiceMetrics.create()
@@ -66,8 +66,10 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     app.state.settings = settings
     app.state.registry = registry
     app.state.metrics = metrics
-    app.state.jobs = TrainingJobs(settings.models, executor, on_done=lambda: metrics.models.set(registry.reload()))
-    app.add_middleware(BodyLimit, max_body=settings.max_body)
+    app.state.jobs = TrainingJobs(settings.models, settings.max_queued_jobs,
+                                  on_done=lambda job: metrics.models.set(after_training(registry, job)))
+    add_limits(app, settings, metrics)
+    app.add_exception_handler(RequestValidationError, validation_error)
     for router in ROUTERS:
         app.include_router(router)
     return app
@@ -79,4 +81,5 @@ def serve(settings: Settings, app: FastAPI | None = None) -> None:
 
     app = app if app is not None else create_app(settings)
     print(f"classifier on http://{settings.host}:{settings.port} (models: {settings.models})", file=sys.stderr)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning", access_log=False)
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning", access_log=False,
+                limit_concurrency=settings.limit_concurrency, timeout_keep_alive=settings.timeout_keep_alive)

@@ -7,6 +7,7 @@ Errors are :class:`ClassifyError` with the HTTP status the REST edge answers (42
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -17,8 +18,13 @@ from pushlab.classifier.registry import ModelNotFound, ModelRegistry, NoModel
 
 SCHEMA = 1
 MAX_VECTORS = 100_000
+MAX_INT = 2**1023
+BODY_KEYS = frozenset({"task", "model_id", "features", "episodes"})
 #: Feature requests with at most this many vectors take the pure-Python prediction path.
 SMALL_BATCH = 8
+#: Smallest step of a posted episode's ``t`` (s): the features count ticks by time, and a step of
+#: 5e-324 s makes that count infinite. The control rate is 200 Hz (5 ms).
+MIN_T_STEP_S = 1e-6
 
 
 class ClassifyError(Exception):
@@ -40,7 +46,7 @@ def _model(registry: ModelRegistry, task: Any, model_id: Any):
     except ModelNotFound:
         raise ClassifyError(404, f"unknown model {model_id!r}") from None
     except NoModel:
-        raise ClassifyError(503, f"no {task} model is ready yet") from None
+        raise ClassifyError(503, f"no {task} model is promoted yet") from None
     if m.task != task:
         raise ClassifyError(422, f"model {m.id} is a {m.task} model, not {task}")
     return m
@@ -62,10 +68,12 @@ def feature_rows(task: str, body: dict) -> np.ndarray:
         n0 = len(v[0])
         if n0 == 0 or any(len(r) != n0 for r in v):
             raise ClassifyError(422, "every feature vector must have the same, non-zero length")
+        if not set(map(type, itertools.chain.from_iterable(v))) <= {float, int}:
+            raise ClassifyError(422, "'features' must hold numbers only (not strings, booleans or null)")
         try:
             X = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
-            raise ClassifyError(422, "'features' must hold numbers only") from None
+        except (TypeError, ValueError, OverflowError):
+            raise ClassifyError(422, "'features' must hold numbers within the float range") from None
         if not np.isfinite(X).all():
             raise ClassifyError(422, "'features' hold NaN or inf")
         return X
@@ -74,11 +82,41 @@ def feature_rows(task: str, body: dict) -> np.ndarray:
         raise ClassifyError(422, "'episodes' must be a non-empty list of episode rows")
     out = []
     for i, row in enumerate(eps):
-        try:
-            out.append(F.episode_features(task, row))
-        except F.EpisodeError as exc:
-            raise ClassifyError(422, f"episode {i}: {exc}") from None
+        out.append(_episode_row_features(task, i, row))
     return np.stack(out)
+
+
+def _episode_row_features(task: str, i: int, row: Any) -> np.ndarray:
+    """One posted episode's feature vector; every way a row can be malformed is a 422."""
+    if isinstance(row, dict):
+        if "gait" in row and not isinstance(row["gait"], str | None):
+            raise ClassifyError(422, f"episode {i}: 'gait' must be a string")
+        if "speed" in row and (isinstance(row["speed"], bool) or not isinstance(row["speed"], int | float | None)):
+            raise ClassifyError(422, f"episode {i}: 'speed' must be a number")
+        t = row.get("t")
+        if isinstance(t, list) and len(t) > 1 and set(map(type, t)) <= {float, int}:
+            try:
+                step = float(np.min(np.diff(np.asarray(t, dtype=float))))
+            except OverflowError:
+                step = math.nan
+            if step > 0 and not step >= MIN_T_STEP_S:
+                raise ClassifyError(422, f"episode {i}: 't' steps must be at least {MIN_T_STEP_S} s")
+    try:
+        x = F.episode_features(task, row)
+    except F.EpisodeError as exc:
+        raise ClassifyError(422, f"episode {i}: {exc}") from None
+    except (TypeError, ValueError, ArithmeticError) as exc:  # e.g. an integer beyond the float range
+        raise ClassifyError(422, f"episode {i}: malformed values ({exc})") from None
+    if not np.isfinite(x).all():
+        raise ClassifyError(422, f"episode {i}: its features are not finite (values out of range)")
+    return x
+
+
+def _finite_answer(distances: Any) -> None:
+    """Distances that overflowed (a feature near 1e308) give no nearest centroid: a 422, never a
+    label picked among infinities."""
+    if not np.isfinite(distances).all():
+        raise ClassifyError(422, "the features are out of the model's range (distances overflow)")
 
 
 def _small_features(body: dict) -> list[list[float]] | None:
@@ -92,7 +130,10 @@ def _small_features(body: dict) -> list[list[float]] | None:
         if not isinstance(r, list) or len(r) != n0 or n0 == 0:
             return None
         for x in r:
-            if type(x) not in (float, int) or not math.isfinite(x):
+            if type(x) is float:
+                if not math.isfinite(x):
+                    return None
+            elif type(x) is not int or not -MAX_INT < x < MAX_INT:  # an int past 1e308 overflows a float
                 return None
     return v
 
@@ -101,6 +142,11 @@ def classify(body: Any, registry: ModelRegistry) -> dict[str, Any]:
     """Predictions for one parsed request body; raises :class:`ClassifyError`."""
     if not isinstance(body, dict):
         raise ClassifyError(422, "the body must be a JSON object")
+    unknown = body.keys() - BODY_KEYS
+    if unknown:
+        raise ClassifyError(422, f"unknown fields {sorted(unknown)}; the body takes {sorted(BODY_KEYS)}")
+    if "model_id" in body and not isinstance(body["model_id"], str):
+        raise ClassifyError(422, "'model_id' must be a string")
     model = _model(registry, body.get("task"), body.get("model_id"))
     small = _small_features(body)
     if small is not None:
@@ -108,6 +154,7 @@ def classify(body: Any, registry: ModelRegistry) -> dict[str, Any]:
             rows = model.predict_rows(small)
         except ValueError as exc:
             raise ClassifyError(422, str(exc)) from None
+        _finite_answer([d for r in rows for d in r[2]])
         mid = model.id
         preds = [{"label": lab, "cluster": c, "distances": d, "margin": g, "model_id": mid} for lab, c, d, g in rows]
         return {"schema": SCHEMA, "task": model.task, "model_id": mid, "predictions": preds}
@@ -116,6 +163,7 @@ def classify(body: Any, registry: ModelRegistry) -> dict[str, Any]:
         p = model.predict(X)
     except ValueError as exc:
         raise ClassifyError(422, str(exc)) from None
+    _finite_answer(p["distances"])
     labels, clusters = p["label"].tolist(), p["cluster"].tolist()
     dist, margin = p["distances"].tolist(), p["margin"].tolist()
     mid = model.id

@@ -38,8 +38,15 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
     t.add_argument("--ranking", choices=RANKINGS, default=RANKINGS[0])
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--no-record", action="store_true", help="skip the Rerun figures")
+    t.add_argument("--no-promote", action="store_true",
+                   help="keep the task's current default (by default the new model is promoted to it)")
     t.add_argument("--json", action="store_true")
     t.set_defaults(func=_train)
+
+    pr = sub.add_parser("promote", help="make a model of the store its task's default")
+    pr.add_argument("model_id")
+    pr.add_argument("--models", default="models", help="model store folder")
+    pr.set_defaults(func=_promote)
 
     s = serve_sub.add_parser(
         "classifier", help="the classifier service (FastAPI + Zenoh queryable)",
@@ -91,6 +98,10 @@ def _train(args) -> int:
     if not args.no_record:
         from pushlab.classifier.figures import record_figures as figures
     model, path = train(args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed, figures)
+    if not args.no_promote:
+        from pushlab.analysis.model_store import ModelStore
+
+        ModelStore(args.models).promote(model)
     m = model.metrics
     if args.json:
         print(json.dumps({"id": model.id, "path": str(path), "features": model.features, "metrics": m}))
@@ -106,6 +117,22 @@ def _train(args) -> int:
         f"all-feature K-means {refs['kmeans_all_features']['accuracy']:.3f}, "
         f"logistic regression {refs['logistic_regression']['accuracy']:.3f}, paper 0.603, Semwal 2017 0.893"
     )
+    return 0
+
+
+def _promote(args) -> int:
+    from pushlab.analysis.model_store import InvalidModel, ModelStore
+
+    store = ModelStore(args.models)
+    try:
+        model = store.load(args.model_id)
+    except KeyError:
+        print(f"no model {args.model_id!r} in {args.models}")
+        return 2
+    except InvalidModel as exc:
+        print(f"model {args.model_id} is invalid: {exc}")
+        return 2
+    print(json.dumps(store.promote(model)))
     return 0
 
 

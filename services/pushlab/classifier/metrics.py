@@ -1,9 +1,18 @@
-"""The service's Prometheus metrics, in a registry of its own (one per app)."""
+"""The service's Prometheus metrics, in a registry of its own (one per app), and the ASGI
+middleware that counts every request by route, method and status.
+
+A request whose client hung up before its answer was sent counts as ``client_closed`` (nginx
+calls it 499), not as a server error."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any
+
+#: The status label of a request whose client went away before the answer.
+CLIENT_CLOSED = "client_closed"
+#: The route label of a request no route matched (its path is not a label: unbounded).
+UNMATCHED = "unmatched"
 
 #: Histogram buckets of the classify handling time, s.
 LATENCY_BUCKETS_S: tuple[float, ...] = (1e-4, 2.5e-4, 5e-4, 1e-3, 2.5e-3, 5e-3, 1e-2, 2.5e-2, 0.1, 1.0)
@@ -16,6 +25,7 @@ class ServiceMetrics:
     latency: Any  # Histogram, s
     predictions: Any  # Counter by task
     models: Any  # Gauge
+    http: Any  # Counter by route, method, status
     _children: dict = field(default_factory=dict)
 
     def request(self, status: str):
@@ -24,6 +34,13 @@ class ServiceMetrics:
         c = self._children.get(key)
         if c is None:
             c = self._children[key] = self.requests.labels(status)
+        return c
+
+    def http_request(self, route: str, method: str, status: str):
+        key = ("h", route, method, status)
+        c = self._children.get(key)
+        if c is None:
+            c = self._children[key] = self.http.labels(route, method, status)
         return c
 
     def predicted(self, task: str):
@@ -54,4 +71,50 @@ class ServiceMetrics:
             ),
             predictions=Counter("pushlab_classifier_predictions", "predictions made", ["task"], registry=reg),
             models=Gauge("pushlab_classifier_models", "models loaded", registry=reg),
+            http=Counter("pushlab_classifier_http_requests", "HTTP requests by route template, method and status",
+                         ["route", "method", "status"], registry=reg),
         )
+
+
+class RequestCounter:
+    """Pure ASGI middleware: one count per HTTP request in ``metrics.http``."""
+
+    def __init__(self, app, metrics: ServiceMetrics):
+        self.app = app
+        self.metrics = metrics
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        status: str | None = None
+        gone = done = False
+
+        async def watched_receive():
+            nonlocal gone
+            msg = await receive()
+            if msg["type"] == "http.disconnect" and not done:
+                gone = True
+            return msg
+
+        async def watched_send(msg):
+            nonlocal status, gone, done
+            if msg["type"] == "http.response.start":
+                status = str(msg["status"])
+            elif msg["type"] == "http.response.body" and not msg.get("more_body", False):
+                done = True
+            try:
+                await send(msg)
+            except OSError:
+                gone = True
+                raise
+
+        try:
+            await self.app(scope, watched_receive, watched_send)
+        except BaseException:
+            if not gone and status is None:
+                status = "500"
+            raise
+        finally:
+            route = scope.get("route")
+            label = CLIENT_CLOSED if gone else (status or "500")
+            self.metrics.http_request(getattr(route, "path", UNMATCHED), scope["method"], label).inc()

@@ -11,10 +11,10 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from pydantic import field_validator
+from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from pushlab.classifier.limits import DEFAULT_MAX_BODY
+from pushlab.classifier.limits import DEFAULT_MAX_BODY, MAX_JSON_DEPTH
 from pushlab.transport.zenoh_config import MODES, ZenohOptions
 
 ENV_PREFIX = "PUSHLAB_CLASSIFIER_"
@@ -33,14 +33,23 @@ _FLAG_FIELDS: dict[str, str] = {
 
 
 class Settings(BaseSettings):
-    """Where the service listens, which model store it serves, its body limit and its Zenoh edge."""
+    """Where the service listens, which model store it serves, its limits, who may train and
+    promote, and its Zenoh edge."""
 
     model_config = SettingsConfigDict(env_prefix=ENV_PREFIX, extra="ignore")
 
     host: str = "127.0.0.1"
     port: int = 8000
     models: Path = Path("models")  # the model store folder
-    max_body: int = DEFAULT_MAX_BODY  # bytes; larger requests get 413
+    max_body: int = Field(DEFAULT_MAX_BODY, gt=0)  # bytes; larger requests get 413
+    max_json_depth: int = Field(MAX_JSON_DEPTH, gt=0)  # nesting of a request body; deeper gets 422
+    limit_concurrency: int = Field(256, gt=0)  # connections + tasks uvicorn holds; past it: 503
+    timeout_keep_alive: int = Field(5, gt=0)  # s an idle keep-alive connection stays open
+    # Bearer token of ``POST /v1/models`` and ``POST /v1/models/{id}/promote``; None: both are off.
+    # Environment only (a flag would show it in ``ps``).
+    token: SecretStr | None = None
+    data_root: Path = Path("data")  # training reads datasets only inside this folder
+    max_queued_jobs: int = Field(2, ge=0)  # training jobs waiting behind the running one; past it: 429
     zenoh: bool = True  # also serve ``pushlab/classifier/<task>`` queryables
     zenoh_mode: str | None = None  # one of zenoh_config.MODES; None: zenoh's default (peer)
     zenoh_listen: list[str] = []

@@ -5,6 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException
 
 from pushlab.classifier.deps import JobsDep
+from pushlab.classifier.schemas import errors
 
 PREFIX = "/v1/jobs"
 
@@ -15,7 +16,7 @@ def job_location(job_id: str) -> str:
     return f"{PREFIX}/{job_id}"
 
 
-@router.get("/{job_id}")
+@router.get("/{job_id}", responses=errors(404, 422))
 async def get_job(job_id: str, jobs: JobsDep) -> dict:
     job = jobs.get(job_id)
     if job is None:
