@@ -22,6 +22,15 @@ def test_no_false_push_detection_in_60_s_of_unpushed_walking(gait):
     assert ep.controller.detector.detections == []
 
 
+def test_a_medium_push_is_detected_within_30_ms_with_realistic_sensing():
+    ep = Episode(EpisodeConfig(steps=6, pushes=[PushSpec("medium", 2.4, 0.0)]))
+    while ep.tick() and ep.plant.truth.t < 2.6:
+        pass
+    assert ep.cfg.sensors == "realistic"
+    detected = [t for t in ep.controller.detector.detections if t >= 2.4 - 1e-9]
+    assert detected and detected[0] - 2.4 <= 0.030
+
+
 def test_push_is_detected_within_50_ms_and_reported():
     ep = Episode(EpisodeConfig(steps=8, pushes=[PushSpec("low", 2.2, 0.0)]))
     while ep.tick():
