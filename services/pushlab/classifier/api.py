@@ -21,7 +21,7 @@ from pushlab.classifier.jobs import TrainingJobs
 from pushlab.classifier.limits import add_limits
 from pushlab.classifier.metrics import ServiceMetrics
 from pushlab.classifier.registry import ModelRegistry, after_training
-from pushlab.classifier.responses import validation_error
+from pushlab.classifier.responses import method_not_allowed, validation_error
 from pushlab.classifier.routes import ROUTERS
 from pushlab.classifier.settings import Settings
 
@@ -70,6 +70,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                                   on_done=lambda job: metrics.models.set(after_training(registry, job)))
     add_limits(app, settings, metrics)
     app.add_exception_handler(RequestValidationError, validation_error)
+    app.add_exception_handler(405, method_not_allowed)
     for router in ROUTERS:
         app.include_router(router)
     return app

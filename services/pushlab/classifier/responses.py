@@ -20,3 +20,18 @@ async def validation_error(request, exc) -> Response:
         loc = ".".join(str(x) for x in e.get("loc", ()))
         parts.append(f"{loc}: {e.get('msg', 'invalid')}" if loc else str(e.get("msg", "invalid")))
     return json_response({"detail": "; ".join(parts) or "invalid request"}, 422)
+
+
+async def method_not_allowed(request, exc) -> Response:
+    """405 with an ``Allow`` header naming every published method of the path (Starlette's names
+    only the first route that matched the path, e.g. POST of ``/v1/models`` but not its GET)."""
+    from starlette.routing import compile_path
+
+    methods: set[str] = set()
+    for template, ops in request.app.openapi()["paths"].items():
+        if compile_path(template)[0].match(request.url.path):
+            methods |= {m.upper() for m in ops}
+    response = json_response({"detail": "Method Not Allowed"}, 405)
+    allow = ", ".join(sorted(methods)) or (getattr(exc, "headers", None) or {}).get("Allow", "")
+    response.headers["Allow"] = allow
+    return response

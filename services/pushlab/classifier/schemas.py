@@ -15,6 +15,7 @@ from pushlab.classifier.classify import MAX_VECTORS
 
 #: What each error status means, as published.
 ERROR_DESCRIPTIONS: dict[int, str] = {
+    400: "the body cannot be decoded (not UTF-8 text)",
     401: "missing or wrong bearer token",
     403: "training and promotion are off (no token is configured)",
     404: "unknown model or job",

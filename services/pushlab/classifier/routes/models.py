@@ -34,7 +34,7 @@ def _dataset(settings, field: str, given: str) -> str:
     return str(p)
 
 
-@router.post("", status_code=202, dependencies=[TokenDep], responses=errors(401, 403, 413, 422, 429))
+@router.post("", status_code=202, dependencies=[TokenDep], responses=errors(400, 401, 403, 413, 422, 429))
 async def train_model(req: TrainRequest, jobs: JobsDep, settings: SettingsDep) -> JSONResponse:
     """Queue a training job (one runs at a time, in a worker process); poll ``/v1/jobs/{job_id}``."""
     dataset = _dataset(settings, "dataset", req.dataset)
