@@ -220,8 +220,9 @@ def test_zenoh_queryable_answers_like_rest(server, data, gait_ready):
         with pytest.raises(ClassifierError) as e:
             query(s, "gait", {"features": [[float("nan")]]}, timeout=10)
         assert e.value.status == 422 and "NaN" in e.value.detail
-        bad = [r.err for r in s.get("pushlab/classifier/gait", payload=b"{x", timeout=10) if r.err]
-        assert bad and json.loads(bad[0].payload.to_bytes())["status"] == 422
+        for payload in (b"{x", b"[" * 2000 + b"]" * 2000):  # not JSON; nested past the depth limit
+            bad = [r.err for r in s.get("pushlab/classifier/gait", payload=payload, timeout=10) if r.err]
+            assert bad and json.loads(bad[0].payload.to_bytes())["status"] == 422
         with pytest.raises(ClassifierError) as e:
             query(s, "nope", {"features": [[1.0]]}, timeout=1)
         assert e.value.status == 504

@@ -47,7 +47,7 @@ def _lifespan(zenoh_conf):
         if zenoh_conf is not None:
             from pushlab.classifier.zenoh_edge import queryables
 
-            edge = queryables(zenoh_conf, state.registry, state.settings.max_body)
+            edge = queryables(zenoh_conf, state.registry, state.settings.max_body, state.settings.max_json_depth)
         else:
             edge = nullcontext()
         with edge:

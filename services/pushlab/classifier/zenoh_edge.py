@@ -8,12 +8,13 @@ from contextlib import contextmanager
 
 from pushlab.analysis.features import TASKS
 from pushlab.classifier.classify import SCHEMA, ClassifyError, classify
+from pushlab.classifier.limits import MAX_JSON_DEPTH, json_depth
 from pushlab.classifier.registry import ModelRegistry
 from pushlab.transport import codec
 from pushlab.transport.keys import classifier_key
 
 
-def _handler(task: str, registry: ModelRegistry, max_body: int):
+def _handler(task: str, registry: ModelRegistry, max_body: int, max_depth: int):
     import zenoh
 
     def on_query(query) -> None:
@@ -21,9 +22,11 @@ def _handler(task: str, registry: ModelRegistry, max_body: int):
             raw = query.payload.to_bytes() if query.payload is not None else b"{}"
             if len(raw) > max_body:
                 raise ClassifyError(413, f"request larger than {max_body} bytes")
+            if json_depth(raw) > max_depth:
+                raise ClassifyError(422, f"the JSON payload is nested deeper than {max_depth} levels")
             try:
                 body = codec.loads(raw)
-            except (ValueError, UnicodeDecodeError):
+            except (ValueError, UnicodeDecodeError, RecursionError):
                 raise ClassifyError(422, "the payload is not valid JSON") from None
             if isinstance(body, dict) and body.setdefault("task", task) != task:
                 raise ClassifyError(422, f"task {body['task']!r} posted to the {task} queryable")
@@ -38,13 +41,13 @@ def _handler(task: str, registry: ModelRegistry, max_body: int):
 
 
 @contextmanager
-def queryables(conf, registry: ModelRegistry, max_body: int) -> Iterator[object]:
+def queryables(conf, registry: ModelRegistry, max_body: int, max_depth: int = MAX_JSON_DEPTH) -> Iterator[object]:
     """Open a session and serve one queryable per task for the life of the context."""
     import zenoh
 
     with zenoh.open(conf) as session:
         qs = [
-            session.declare_queryable(classifier_key(t), _handler(t, registry, max_body), complete=True)
+            session.declare_queryable(classifier_key(t), _handler(t, registry, max_body, max_depth), complete=True)
             for t in TASKS
         ]
         try:
