@@ -151,12 +151,14 @@ def test_metrics_count_every_route_and_status(client):
     client.get("/livez")
     client.get("/v1/models/nope")
     client.get("/no/such/path")
+    client.request("BREW", "/livez")
     _classify(client, {"task": "gait"})
     text = client.get("/metrics").text
     assert 'pushlab_classifier_http_requests_total{method="GET",route="/livez",status="200"} 1.0' in text
     assert 'pushlab_classifier_http_requests_total{method="POST",route="/v1/classify",status="422"} 1.0' in text
     assert 'pushlab_classifier_http_requests_total{method="GET",route="/v1/models/{model_id}",status="404"} 1.0' in text
     assert 'pushlab_classifier_http_requests_total{method="GET",route="unmatched",status="404"} 1.0' in text
+    assert 'method="other",route="/livez",status="405"' in text and "BREW" not in text
 
 
 def test_every_answered_status_is_published(client):

@@ -13,6 +13,8 @@ from typing import Any
 CLIENT_CLOSED = "client_closed"
 #: The route label of a request no route matched (its path is not a label: unbounded).
 UNMATCHED = "unmatched"
+#: Methods counted by name; any other (a client may send any token) counts as ``other``.
+METHODS = frozenset({"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS", "TRACE", "CONNECT"})
 
 #: Histogram buckets of the classify handling time, s.
 LATENCY_BUCKETS_S: tuple[float, ...] = (1e-4, 2.5e-4, 5e-4, 1e-3, 2.5e-3, 5e-3, 1e-2, 2.5e-2, 0.1, 1.0)
@@ -117,4 +119,5 @@ class RequestCounter:
         finally:
             route = scope.get("route")
             label = CLIENT_CLOSED if gone else (status or "500")
-            self.metrics.http_request(getattr(route, "path", UNMATCHED), scope["method"], label).inc()
+            method = scope["method"] if scope["method"] in METHODS else "other"
+            self.metrics.http_request(getattr(route, "path", UNMATCHED), method, label).inc()
