@@ -147,3 +147,10 @@ def test_nothing_outside_the_store_is_followed(tmp_path, store):
     for bad in ("../elsewhere/gait-v009-out", ".staging-x", "a/b", ""):
         with pytest.raises(KeyError):
             store.load(bad)
+
+
+def test_a_store_root_that_is_a_symlink_is_served(tmp_path, store):
+    link = tmp_path / "models-link"
+    os.symlink(store.root, link)  # the configured root itself may be a link (e.g. to a volume)
+    reg = ModelRegistry(ModelStore(link))
+    assert reg.reload() == 1 and reg.defaults() == {"gait": GOOD}

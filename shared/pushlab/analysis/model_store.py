@@ -44,14 +44,25 @@ class InvalidModel(ValueError):
     """A model folder that cannot be served; the text is the reason."""
 
 
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+
+
 def _read_inside(folder: Path, name: str, limit: int) -> bytes:
-    """The bytes of ``folder/name``: a regular file, not a symlink, at most ``limit`` bytes."""
+    """The bytes of ``folder/name``: a regular file, not a symlink, in a folder that is not one
+    (both opened without following links, so a swap after the checks is refused too), at most
+    ``limit`` bytes."""
     try:
-        fd = os.open(folder / name, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+        dfd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | _NOFOLLOW)
+    except OSError as exc:
+        raise InvalidModel(f"the folder cannot be opened ({exc.strerror}; symlinks are refused)") from None
+    try:
+        fd = os.open(name, os.O_RDONLY | _NOFOLLOW, dir_fd=dfd)
     except FileNotFoundError:
         raise InvalidModel(f"no {name}") from None
     except OSError as exc:
         raise InvalidModel(f"{name} cannot be opened ({exc.strerror}; symlinks are refused)") from None
+    finally:
+        os.close(dfd)
     with os.fdopen(fd, "rb") as f:
         st = os.fstat(f.fileno())
         if not stat.S_ISREG(st.st_mode):
@@ -227,7 +238,7 @@ class ModelStore:
         if not p.exists() and not p.is_symlink():
             return {}
         try:
-            raw = _read_inside(self.root, PROMOTED, MAX_JSON_BYTES)
+            raw = _read_inside(self.root.resolve(), PROMOTED, MAX_JSON_BYTES)  # the root may be a link
             doc = json.loads(raw)
         except (ValueError, RecursionError) as exc:
             raise InvalidModel(f"{PROMOTED}: {exc}") from None
