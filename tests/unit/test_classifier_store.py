@@ -154,3 +154,17 @@ def test_a_store_root_that_is_a_symlink_is_served(tmp_path, store):
     os.symlink(store.root, link)  # the configured root itself may be a link (e.g. to a volume)
     reg = ModelRegistry(ModelStore(link))
     assert reg.reload() == 1 and reg.defaults() == {"gait": GOOD}
+
+
+def test_pushlab_promote(tmp_path, store, capsys):
+    from pushlab.cli import build_parser
+
+    def run(*argv: str) -> int:
+        args = build_parser().parse_args(["promote", *argv, "--models", str(store.root)])
+        return args.func(args)
+
+    store.save(make_model("gait-v002-new"))
+    assert run("gait-v002-new") == 0 and store.promoted() == {"gait": "gait-v002-new"}
+    _bad(store, "nan centroid", "gait-v003-bad")
+    assert run("gait-v003-bad") == 2 and "invalid" in capsys.readouterr().out
+    assert run("nope") == 2 and store.promoted() == {"gait": "gait-v002-new"}
