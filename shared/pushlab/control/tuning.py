@@ -31,6 +31,9 @@ HEADING_SMOOTH_S = 0.05
 RECOVERY_WINDOW_S = 2.0
 #: The strategy is chosen when the push is over, or this long after its detection, s.
 DECIDE_AFTER_S = 0.06
+#: The sensed impact is measured from the COM velocity this many ticks before the detection:
+#: detection comes 10-15 ms into a push (the accelerometer's 10 ms mean, 2 ms sensor latency).
+PRE_PUSH_TICKS = 4
 #: Fraction of the CoP's reach (to the safe sole edge) the ankle strategy is trusted with.
 ANKLE_USE = 0.8
 #: With the hip allowed, a capture step follows only if the capture point still runs away this

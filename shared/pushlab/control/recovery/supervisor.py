@@ -20,6 +20,7 @@ plans (``HipPlan``, ``CaptureStep``) that the controller carries out.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -34,6 +35,7 @@ from pushlab.control.tuning import (
     ANKLE_USE,
     DECIDE_AFTER_S,
     MAX_RECOVERY_STEPS,
+    PRE_PUSH_TICKS,
     RECOVERY_WINDOW_S,
     REDECIDE_CONE_DEG,
     STEP_RECHECK_S,
@@ -104,7 +106,8 @@ class SupervisorState:
     redecide_at_single: bool = False
     push_dir: np.ndarray = field(default_factory=lambda: np.zeros(2))  # CP error direction at the decision
     vel_before: np.ndarray = field(default_factory=lambda: np.zeros(2))  # COM velocity before the push
-    vel_prev: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    #: the COM velocity of the last PRE_PUSH_TICKS ticks, oldest first
+    vel_recent: deque[np.ndarray] = field(default_factory=lambda: deque(maxlen=PRE_PUSH_TICKS))
 
 
 class RecoverySupervisor:
@@ -137,7 +140,8 @@ class RecoverySupervisor:
         """The one transition function: this tick's state change and the plans it asks for."""
         s, actions = self.s, []
         if s.mode == Mode.WALKING and self.detector.update(obs.t, obs.accel_h, obs.accel_ref, obs.xi_err):
-            s.mode, s.detected_at, s.vel_before = Mode.DETECTED, obs.t, s.vel_prev
+            s.mode, s.detected_at = Mode.DETECTED, obs.t
+            s.vel_before = s.vel_recent[0] if s.vel_recent else obs.com_vel
             self._escalate(Strategy.ANKLE, obs.t)
         if s.mode == Mode.DETECTED:
             if self.detector.push_over(obs.accel_h, obs.accel_ref) or obs.t - s.detected_at >= DECIDE_AFTER_S:
@@ -150,7 +154,7 @@ class RecoverySupervisor:
             s.redecide_at_single = False
             if s.mode == Mode.RECOVERING and not obs.in_capture_step:
                 actions = self._redecide(obs, view)
-        s.vel_prev = obs.com_vel
+        s.vel_recent.append(obs.com_vel)
         return actions
 
     def capture_step_landed(self) -> None:
