@@ -42,9 +42,12 @@ def _run(argv: list[str], timeout: float) -> tuple[int, str, str]:
 
 
 def ensure_model(models: Path, dataset: Path, trials: int, workers: int, timeout: float = 240.0) -> Outcome:
-    """A push model in ``models``: the newest one, or one trained on a cached dataset of ``trials``."""
+    """A push model in ``models``, promoted: the newest one, or one trained on a cached dataset of ``trials``."""
     have = model_ids(models)
-    if have:
+    if have:  # the store serves only a promoted model: promote the one the demo reuses
+        rc, _, err = _run(["promote", have[-1], "--models", str(models)], timeout)
+        if rc != 0:
+            return Outcome(False, f"promoting {have[-1]} failed ({_last_line(err)})")
         return Outcome(True, f"using model {have[-1]}", {"id": have[-1], "trained": False})
     rc, out, err = _run(["dataset", "generate", "--kind", "push", "--out", str(dataset), "--trials", str(trials),
                          "--workers", str(workers), "--no-progress", "--json"], timeout)
