@@ -43,7 +43,7 @@ class SensorReadings:
 
     @classmethod
     def from_dict(cls, d: dict) -> SensorReadings:
-        return _from_dict(cls, d)
+        return from_fields(cls, d)
 
 
 @dataclass
@@ -81,7 +81,7 @@ class JointCommand:
 
     @classmethod
     def from_dict(cls, d: dict) -> JointCommand:
-        return _from_dict(cls, d)
+        return from_fields(cls, d)
 
     def validate(self) -> None:
         for name in ("q_des", "qd_des", "kp", "kd", "tau_ff"):
@@ -90,7 +90,8 @@ class JointCommand:
                 raise ValueError(f"{name} must be {NUM_JOINTS} finite numbers")
 
 
-def _from_dict(cls, d: dict):
+def from_fields(cls, d: dict):
+    """``cls(**d)`` for a dataclass, refusing fields it does not have (with their names)."""
     names = {f.name for f in fields(cls)}
     unknown = set(d) - names
     if unknown:

@@ -4,16 +4,12 @@ past 127.0.0.1 aborted (tests/e2e/browser.py); Swagger UI and ReDoc must still d
 
 from __future__ import annotations
 
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
 
-import httpx
 import pytest
 
-from pushlab.transport.zenoh_config import free_port
 from tests.e2e.browser import LAB_HOST, LOOPBACK
+from tests.helpers.classifier_server import running_classifier
 
 pytestmark = pytest.mark.timeout(180)
 #: Milliseconds the browser may take to fetch and draw a page (Swagger UI is a 1.5 MB script).
@@ -22,26 +18,8 @@ DRAW_MS = 60_000
 
 @pytest.fixture(scope="module")
 def classifier_url(tmp_path_factory) -> Iterator[str]:
-    port = free_port()
-    models = tmp_path_factory.mktemp("models")
-    cmd = [sys.executable, "-m", "pushlab.cli", "serve", "classifier", "--host", "127.0.0.1", "--port", str(port),
-           "--models", str(models), "--no-zenoh"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        t_end = time.time() + 60
-        while True:
-            assert proc.poll() is None, proc.stderr.read().decode()
-            try:
-                httpx.get(url + "/livez", timeout=1)
-                break
-            except httpx.HTTPError:
-                assert time.time() < t_end, "classifier did not start"
-                time.sleep(0.2)
+    with running_classifier(tmp_path_factory.mktemp("models")) as url:
         yield url
-    finally:
-        proc.terminate()
-        proc.wait(10)
 
 
 def _assert_stayed_home(gate) -> None:

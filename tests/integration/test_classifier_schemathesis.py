@@ -9,14 +9,12 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
-import httpx
 import pytest
 
 from pushlab.analysis.model_store import ModelStore
-from pushlab.transport.zenoh_config import free_port
+from tests.helpers.classifier_server import running_classifier
 from tests.unit.test_classifier_model import make_model
 
 CONFIG = Path(__file__).parents[1] / "data" / "classifier_schemathesis.toml"
@@ -36,27 +34,10 @@ def server(tmp_path):
         store.save(m)
         store.promote(store.load(m.id))
     (tmp_path / "data" / "ds" / "trials").mkdir(parents=True)
-    port = free_port()
     env = os.environ | {"PUSHLAB_CLASSIFIER_TOKEN": TOKEN, "PUSHLAB_CLASSIFIER_DATA_ROOT": str(tmp_path / "data"),
                         "PUSHLAB_CLASSIFIER_MAX_QUEUED_JOBS": "0"}
-    cmd = [sys.executable, "-m", "pushlab.cli", "serve", "classifier", "--port", str(port),
-           "--models", str(store.root), "--no-zenoh"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        t_end = time.monotonic() + 60
-        while True:
-            assert proc.poll() is None, proc.stderr.read().decode()
-            try:
-                httpx.get(url + "/livez", timeout=1)
-                break
-            except httpx.HTTPError:
-                assert time.monotonic() < t_end, "classifier did not start"
-                time.sleep(0.2)
+    with running_classifier(store.root, env=env) as url:
         yield url
-    finally:
-        proc.terminate()
-        proc.wait(20)
 
 
 def test_schemathesis_all_checks_find_nothing(server, tmp_path):

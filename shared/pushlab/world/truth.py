@@ -7,7 +7,9 @@ readings on ``pushlab/<robot>/state``.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
+
+from pushlab.state import from_fields
 
 
 @dataclass
@@ -35,8 +37,4 @@ class GroundTruth:
 
     @classmethod
     def from_dict(cls, d: dict) -> GroundTruth:
-        names = {f.name for f in fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise ValueError(f"unknown fields for GroundTruth: {sorted(unknown)}")
-        return cls(**d)
+        return from_fields(cls, d)
