@@ -8,25 +8,16 @@ import os
 import socket
 import subprocess
 import sys
-import time
 
 import httpx
 import pytest
 
 from pushlab.analysis.model_store import ModelStore
 from pushlab.transport.zenoh_config import free_port
+from tests.helpers.waiting import wait_until
 from tests.unit.test_classifier_model import make_model
 
 LIMIT = 4
-
-
-def wait_until(cond, timeout: float = 30.0) -> bool:
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if cond():
-            return True
-        time.sleep(0.1)
-    return cond()
 
 
 @pytest.fixture(scope="module")

@@ -16,6 +16,7 @@ import pytest
 
 from pushlab.classifier.jobs import JOBS_DIR, QueueFull, TrainingJobs
 from pushlab.transport.zenoh_config import free_port
+from tests.helpers.waiting import wait_until
 
 ROOT = Path(__file__).parents[2]
 
@@ -32,15 +33,6 @@ def alive(pid: int) -> bool:
     except (FileNotFoundError, ProcessLookupError):
         return False
     return state != "Z"
-
-
-def wait_until(cond, timeout: float = 30.0) -> bool:
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if cond():
-            return True
-        time.sleep(0.1)
-    return cond()
 
 
 def _worker_pid(get_job) -> int:
