@@ -129,7 +129,7 @@ class StateEstimator:
         """The filter, started on the first tick with the feet's midpoint at the origin, soles on z = 0."""
         if self.odometry is None:
             mid = (rel_pos[0] + rel_pos[1]) / 2.0
-            base = np.array([-mid[0], -mid[1], -mid[2]])
+            base = -mid
             self.odometry = LegOdometry(base, [base + p for p in rel_pos])
         return self.odometry
 
