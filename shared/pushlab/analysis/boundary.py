@@ -61,10 +61,6 @@ def trial(probe: Probe, impulse: float) -> tuple[bool, float]:
     return bool(push["recovered"]), float(push["delta_v_mps"])
 
 
-def recovers(probe: Probe, impulse: float) -> bool:
-    return trial(probe, impulse)[0]
-
-
 def largest_recoverable_impulse(probe: Probe) -> tuple[float, float]:
     """(the largest recovered impulse, N s, and the COM velocity change it caused, m/s)."""
     lo, hi = 0.0, MAX_IMPULSE_NS

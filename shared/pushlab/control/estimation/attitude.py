@@ -25,17 +25,6 @@ BIAS_GAIN = 0.002
 ACCEL_GATE = 1.0
 
 
-def tilt_quat(specific_force) -> np.ndarray:
-    """The orientation (w, x, y, z) of zero yaw whose "up" matches the specific force."""
-    f = np.asarray(specific_force, dtype=float)
-    f = f / np.linalg.norm(f)
-    roll = math.atan2(f[1], f[2])
-    pitch = math.atan2(-f[0], math.hypot(f[1], f[2]))
-    q = np.empty(4)
-    mujoco.mju_euler2Quat(q, np.array([roll, pitch, 0.0]), "XYZ")
-    return q
-
-
 class AttitudeFilter:
     """Orientation of the trunk (world <- IMU) and the gyro bias it has learnt.
 
