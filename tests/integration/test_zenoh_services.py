@@ -94,7 +94,11 @@ def test_lockstep_pushed_episode_matches_in_process_and_streams_are_documented(s
 
     ticks = round(summary["sim_time_s"] * 200)
     states = of_episode(col, "state", ep)
-    assert [s["seq"] for s in states] == list(range(ticks))  # one state per tick, in order
+    seqs = [s["seq"] for s in states]
+    # one state per tick, in order; lockstep repeats a state it got no answer to within resend_s
+    # (a slow first command on a busy machine), and the summary counts each repeat
+    assert sorted(set(seqs)) == list(range(ticks)) and seqs == sorted(seqs)
+    assert len(seqs) - ticks == summary["resends"]
     for s in states[:: max(1, len(states) // 20)]:
         assert set(s) >= STATE_FIELDS and s["schema"] == "pushlab.state/1" and s["robot"] == R
         assert not set(s) & (TRUTH_FIELDS - STATE_FIELDS)  # no ground truth reaches the controller
@@ -102,7 +106,9 @@ def test_lockstep_pushed_episode_matches_in_process_and_streams_are_documented(s
         assert len(s["accel"]) == len(s["gyro"]) == 5 and all(len(a) == 3 for a in s["accel"])  # 1 kHz IMU
         assert [len(f) for f in s["ankle_force"]] == [len(f) for f in s["ankle_torque"]] == [3, 3]
     commands = [m.obj for m in col.on("command") if m.obj and m.obj.get("episode") == ep]
-    assert sorted(c["seq"] for c in commands) == list(range(ticks))  # each state answered once
+    answered = sorted(c["seq"] for c in commands)
+    assert sorted(set(answered)) == list(range(ticks))  # every state answered
+    assert len(answered) - ticks <= summary["resends"]  # a repeated state gets its cached command again
     assert all(len(c["q_des"]) == 12 and c["schema"] == "pushlab.command/1" for c in commands)
     assert all(set(c) >= ESTIMATE_FIELDS and len(c["est_base_quat"]) == 4 for c in commands)
 
