@@ -18,6 +18,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "pushlab.router.cli",
     "pushlab.classifier.cli",
     "pushlab.recorder.cli",
+    "pushlab.view_cli",
     "pushlab.demo.cli",
 )
 

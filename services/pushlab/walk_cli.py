@@ -66,6 +66,9 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p.add_argument("--strategy-from-classifier", metavar="MODELS_DIR", default=None,
                    help="let the trained push model's predicted level choose the strategy (in-process)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--record", metavar="FILE.rrd", default=None,
+                   help="also write the episode's Rerun recording (what `pushlab serve recorder` writes; "
+                        "in-process, no services); open it with `pushlab view FILE.rrd`")
     p.set_defaults(func=_walk)
     b = sub.add_parser("boundary", help="largest recoverable push per strategy set, next to the analytic bounds")
     b.add_argument("--gait", choices=GAIT_NAMES, default=DEFAULT_GAIT)
@@ -118,9 +121,11 @@ def _walk(args: argparse.Namespace) -> int:
         print(f"pushlab walk: {exc}", file=sys.stderr)
         return 2
     if args.via_zenoh:
-        if args.strategy_from_classifier:
-            print("pushlab walk: --strategy-from-classifier runs in-process only", file=sys.stderr)
-            return 2
+        for flag, given in (("--strategy-from-classifier", args.strategy_from_classifier), ("--record", args.record)):
+            if given:
+                print(f"pushlab walk: {flag} runs in-process only (with --via-zenoh, run `pushlab serve recorder`)"
+                      if flag == "--record" else f"pushlab walk: {flag} runs in-process only", file=sys.stderr)
+                return 2
         from pushlab.sim.local import run_via_zenoh
 
         summary = run_via_zenoh(cfg)
@@ -136,12 +141,31 @@ def _walk(args: argparse.Namespace) -> int:
             except (ValueError, OSError) as exc:
                 print(f"pushlab walk: {exc}", file=sys.stderr)
                 return 2
-        summary = run_episode(cfg, policy).summary()
+        if args.record:
+            try:
+                summary = _walk_recorded(cfg, args.record, policy, sys.stderr if args.json else sys.stdout)
+            except (ValueError, OSError) as exc:
+                print(f"pushlab walk: --record: {exc}", file=sys.stderr)
+                return 2
+        else:
+            summary = run_episode(cfg, policy).summary()
     if args.json:
         print(json.dumps(summary))
     else:
         print(format_summary(summary))
     return 0
+
+
+def _walk_recorded(cfg: EpisodeConfig, path: str, policy, out) -> dict:
+    """Run the episode through the recorder's core into ``path``; its summary as published."""
+    from pushlab.recorder.offline import record_episode
+
+    closed = record_episode(cfg, path, push_level_policy=policy)
+    print(f"recorded {closed.path}; open it with `pushlab view {closed.path}`", file=out)
+    summary = dict(closed.summary or {})
+    summary.pop("schema", None)
+    summary.pop("robot", None)
+    return summary
 
 
 def format_summary(s: dict) -> str:

@@ -72,7 +72,8 @@ class RecorderCore:
     def __init__(self, out_dir: str | Path, models: Callable[[str], RobotModel | None] | None = None,
                  flush_rows: int = 2000, flush_s: float = 0.5, linger_s: float = 3.0,
                  grpc_url: str | None = None, clock: Callable[[], float] = time.monotonic,
-                 on_closed: Callable[[Closed], None] | None = None):
+                 on_closed: Callable[[Closed], None] | None = None,
+                 name: Callable[[datetime, str, str, EpisodeMsg | None], str] | None = None):
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.models = models or (lambda robot: None)
@@ -80,6 +81,7 @@ class RecorderCore:
         self.grpc_url = grpc_url
         self.clock = clock
         self.on_closed = on_closed
+        self.name = name or recording_name
         self.open: dict[tuple[str, str], _Open] = {}
         self.closed: list[Closed] = []
         self._done: set[tuple[str, str]] = set()
@@ -169,7 +171,7 @@ class RecorderCore:
             self.dropped[f"before_episode_{stream}"] += 1
             return None
         started = datetime.now(UTC)
-        path = self.out / f".{self._stem(started, robot, episode)}.rrd.part"
+        path = self.out / f".{_stem(started, robot, episode)}.rrd.part"
         rec = EpisodeRecording(robot, episode, path, self._model(robot), self.grpc_url)
         o = self.open[k] = _Open(rec, started, self.clock())
         log.info("recorder: %s/%s -> %s", robot, episode, path)
@@ -196,19 +198,22 @@ class RecorderCore:
             self._close(*k)
         return self.closed
 
+    def discard_all(self) -> None:
+        """Close every open recording and delete its part file (nothing is renamed or announced)."""
+        for k, o in list(self.open.items()):
+            del self.open[k]
+            self._done.add(k)
+            o.rec.close()
+            o.rec.path.unlink(missing_ok=True)
+
     def _close(self, robot: str, episode: str) -> Closed:
         o = self.open.pop((robot, episode))
         self._done.add((robot, episode))
         rec = o.rec
         rec.close()
         s = rec.summary
-        if s is None:
-            name = f"{self._stem(o.started, robot, UNFINISHED)}-{episode}.rrd"
-        else:
-            levels = "-".join(p.level for p in s.pushes) or NO_PUSH
-            name = f"{self._stem(o.started, robot, s.gait)}-{_SAFE.sub('_', levels)}-{episode}.rrd"
-        final = self.out / name
-        rec.path.replace(final)
+        final = self.out / self.name(o.started, robot, episode, s)
+        rec.path.replace(final)  # os.replace: the .part sits in the same folder
         c = Closed(final, robot, episode, dict(rec.rows), rec.gaps, s is not None, o.summary_dict)
         self.closed.append(c)
         log.info("recorder: wrote %s (%s)", final, json.dumps(c.rows))
@@ -216,11 +221,19 @@ class RecorderCore:
             self.on_closed(c)
         return c
 
-    @staticmethod
-    def _stem(started: datetime, robot: str, what: str) -> str:
-        return f"{started:%Y%m%d-%H%M%S}-{robot}-{_SAFE.sub('_', what)}"
-
     def stats(self) -> dict:
         return {"open": len(self.open), "closed": len(self.closed), "messages": dict(self.counts),
                 "dropped": dict(self.dropped), "gaps": sum(c.gaps for c in self.closed)
                 + sum(o.rec.gaps for o in self.open.values())}
+
+
+def _stem(started: datetime, robot: str, what: str) -> str:
+    return f"{started:%Y%m%d-%H%M%S}-{robot}-{_SAFE.sub('_', what)}"
+
+
+def recording_name(started: datetime, robot: str, episode: str, summary: EpisodeMsg | None) -> str:
+    """``<UTC start>-<robot>-<gait>-<push levels>-<episode>.rrd`` (``-unfinished-`` without a summary)."""
+    if summary is None:
+        return f"{_stem(started, robot, UNFINISHED)}-{episode}.rrd"
+    levels = "-".join(p.level for p in summary.pushes) or NO_PUSH
+    return f"{_stem(started, robot, summary.gait)}-{_SAFE.sub('_', levels)}-{episode}.rrd"
