@@ -227,14 +227,13 @@ def test_garbage_on_every_key_changes_nothing(stack, reference):
         return col.wait_for(lambda m: m.key == f"pushlab/{R}/status" and m.obj.get("role") == role
                             and m.wall > time.monotonic() - 0.1, 5, f"{role} status").obj
 
+    # nothing a client without the lease's key sends is read: each is dropped as unsealed (bad_mac)
     sim_drops = latest("sim")["dropped"]["by_key"]
-    assert sum(sim_drops[f"pushlab/{R}/command"].values()) >= sent // 2 + 1
-    assert sim_drops[f"pushlab/{R}/command"]["stale"] >= 1
+    assert sim_drops[f"pushlab/{R}/command"]["bad_mac"] >= sent // 2 + 1
     assert sum(sim_drops[f"pushlab/{R}/control/start"].values()) >= 3
     ctl = latest("controller")
     ctl_drops = ctl["dropped"]["by_key"]
-    assert sum(ctl_drops[f"pushlab/{R}/state"].values()) >= sent // 2 + 1
-    assert ctl_drops[f"pushlab/{R}/state"]["bad_field"] >= 1
+    assert ctl_drops[f"pushlab/{R}/state"]["bad_mac"] >= sent // 2 + 1
     assert ctl_drops["pushlab/_not_a_robot/state"]["bad_key"] == 1
 
 

@@ -1,9 +1,13 @@
-"""The controller service's logic without Zenoh: sensor readings in, encoded commands out.
+"""The controller service's logic without Zenoh: sealed sensor readings in, sealed commands out.
 
-One controller core per (robot, episode, segment), built by ``factory(config_dict)``; a few
-recent ones per robot are kept so a stray state of another episode cannot evict the live one.
-A repeated state (same seq) gets the cached command again without stepping the core, so a sim
-that resends after a timeout stays deterministic.
+A state is read only when it is sealed with the key of the control lease this controller holds
+for its robot (``leases``; ``pushlab.transport.auth``): an oversized or unsealed state (forged,
+another episode's, a robot whose lease it does not hold) is dropped and counted before any JSON
+is parsed or any core is built, and the robot is noted in ``want_lease`` (the service asks the
+sim for the lease again). One controller core per (robot, episode, segment), built by
+``factory(config_dict)``; a few recent ones per robot are kept. A repeated state (same seq) gets
+the cached command again without stepping the core, so a sim that resends after a timeout stays
+deterministic.
 """
 
 from __future__ import annotations
@@ -17,6 +21,9 @@ from typing import Any
 
 from pushlab.controller.frames import is_zero, unshift_command
 from pushlab.transport import keys
+from pushlab.transport.auth import seal, unseal
+from pushlab.transport.codec import as_bytes
+from pushlab.transport.limits import too_large
 from pushlab.transport.messages import DecodeError, DropCounter, decode_state, encode_command
 from pushlab.vocabulary import Strategy
 
@@ -57,7 +64,15 @@ class CoreSlot:
     core: Any  # None when building it failed
     origin: list[float]
     last_seq: int = -1
-    last_reply: bytes | None = None
+    last_reply: bytes | None = None  # the command's JSON, unsealed
+
+
+@dataclass
+class HeldLease:
+    """The control lease of one robot this controller holds: its epoch and key."""
+
+    epoch: int
+    key: bytes
 
 
 @dataclass
@@ -78,9 +93,12 @@ class RobotStats:
 
 
 class Dispatcher:
-    def __init__(self, robots: set[str] | None, factory: Factory = default_factory):
+    def __init__(self, robots: set[str] | None, factory: Factory = default_factory, instance: str = "local"):
         self.robots = robots  # None: every robot
         self.factory = factory
+        self.instance = instance
+        self.leases: dict[str, HeldLease] = {}
+        self.want_lease: set[str] = set()  # robots whose states this controller could not read
         self.drops = DropCounter()
         self.cores: dict[str, OrderedDict[tuple[str, int], CoreSlot]] = {}
         self.stats: dict[str, RobotStats] = {}
@@ -95,8 +113,17 @@ class Dispatcher:
             return None
         if self.robots is not None and robot not in self.robots:
             return None
+        if too_large(payload):
+            self.drops.add(key, "too_large")
+            return None
+        lease = self.leases.get(robot)
+        body = unseal(None if lease is None else lease.key, as_bytes(payload))
+        if body is None:
+            self.drops.add(key, "no_lease" if lease is None else "bad_mac")
+            self.want_lease.add(robot)
+            return None
         try:
-            msg = decode_state(payload)
+            msg = decode_state(body)
         except DecodeError as exc:
             self.drops.add(key, exc.reason)
             return None
@@ -112,7 +139,7 @@ class Dispatcher:
         seq = msg.state.seq
         if seq == slot.last_seq and slot.last_reply is not None:
             stats.resent += 1
-            return robot, slot.last_reply
+            return robot, seal(lease.key, slot.last_reply)
         if seq <= slot.last_seq:
             self.drops.add(key, "stale")
             return None
@@ -127,10 +154,11 @@ class Dispatcher:
         stats.step_s_total += t1 - t0
         if not is_zero(msg.origin):
             cmd = unshift_command(cmd, msg.origin)
-        reply = encode_command(robot, msg.episode, cmd, msg.segment, ctrl_us=round((t1 - t_in) * 1e6, 1))
+        reply = encode_command(robot, msg.episode, cmd, msg.segment, ctrl_us=round((t1 - t_in) * 1e6, 1),
+                               lease=lease.epoch, instance=self.instance)
         slot.last_seq, slot.last_reply = seq, reply
         stats.commands += 1
-        return robot, reply
+        return robot, seal(lease.key, reply)
 
     def _slot(self, robot, episode, segment, config, origin, stats, key) -> CoreSlot | None:
         cores = self.cores.setdefault(robot, OrderedDict())
@@ -158,4 +186,6 @@ class Dispatcher:
 
     def status(self, robot: str) -> dict:
         stats = self.stats.get(robot, RobotStats())
-        return {**stats.as_dict(), "cores": len(self.cores.get(robot, ())), "dropped": self.drops.as_dict()}
+        lease = self.leases.get(robot)
+        return {**stats.as_dict(), "cores": len(self.cores.get(robot, ())), "dropped": self.drops.as_dict(),
+                "lease": None if lease is None else {"epoch": lease.epoch}}

@@ -1,5 +1,12 @@
 """The controller service's Zenoh edge: subscribe to the sensor readings (``state``; never to
-``truth``, the plant's ground truth), publish commands and status."""
+``truth``, the plant's ground truth), hold the robots' control leases, publish commands and status.
+
+Leases: the controller learns its robots from the sims' liveliness tokens and asks each sim for
+its lease (``pushlab/<robot>/lease``, a ``get`` whose reply only this controller receives),
+proving its instance id with its secret (``pushlab.transport.auth``). The reply names the holder
+and, to the holder only, the lease's key. A state it cannot unseal makes it ask again (at most
+every ``LEASE_RETRY_S`` per robot), so a lease granted later (a hand-over) is picked up.
+"""
 
 from __future__ import annotations
 
@@ -7,20 +14,23 @@ import json
 import logging
 import threading
 import time
-import uuid
 
 import zenoh
 
-from pushlab.controller.dispatch import Dispatcher, Factory, default_factory
-from pushlab.transport import keys
+from pushlab.controller.dispatch import Dispatcher, Factory, HeldLease, default_factory
+from pushlab.transport import auth, keys
+from pushlab.transport.codec import dumps, loads
+from pushlab.transport.limits import HOT_QUEUE, too_large
 from pushlab.transport.messages import ENCODING, encode
 from pushlab.transport.zenoh_config import ZenohOptions, build_config
 from pushlab.transport.zenoh_loop import STOP, Inbox, run_service
 
 log = logging.getLogger("pushlab.controller")
 JSON = zenoh.Encoding(ENCODING)
-STATE_QUEUE = 4096
 ACTIVE_S = 5.0  # a robot counts as served while its states arrived this recently
+LEASE_RETRY_S = 0.2  # ask a robot's sim for its lease at most this often
+LEASE_TIMEOUT_S = 2.0
+MAX_ROBOTS = 256  # sims tracked (a flood of fake sim tokens cannot grow the controller)
 
 
 class ControllerService:
@@ -28,10 +38,12 @@ class ControllerService:
 
     def __init__(self, session: zenoh.Session, robots: list[str] | None, factory: Factory = default_factory):
         self.session = session
-        self.instance = uuid.uuid4().hex[:12]
+        self.instance, self._secret = auth.new_identity()
         self.robots = None if robots is None else {keys.check_robot_id(r) for r in robots}
-        self.dispatch = Dispatcher(self.robots, factory)
+        self.dispatch = Dispatcher(self.robots, factory, self.instance)
         self.inbox = Inbox()
+        self.sims: set[str] = set()  # robots whose sim token is present
+        self._asked: dict[str, float] = {}  # robot -> when its lease was last asked for
         self._pubs: dict[tuple[str, str], zenoh.Publisher] = {}
         self._subs = []
         self._tokens = []
@@ -49,12 +61,13 @@ class ControllerService:
 
     def declare(self) -> None:
         selectors = [keys.state_key("*")] if self.robots is None else [keys.state_key(r) for r in self.robots]
-        self._subs = [self.session.declare_subscriber(k, zenoh.handlers.FifoChannel(STATE_QUEUE)) for k in selectors]
+        self._subs = [self.session.declare_subscriber(k, zenoh.handlers.RingChannel(HOT_QUEUE)) for k in selectors]
         for sub in self._subs:
             self.inbox.poll("state", sub)
         for robot in sorted(self.robots) if self.robots else []:
             self._pub(robot, keys.COMMAND)
         live = self.session.liveliness()
+        self._subs.append(live.declare_subscriber(keys.sim_live_selector(), self.inbox.handler("sim"), history=True))
         targets = [None] if self.robots is None else sorted(self.robots)
         # Subscribers are declared before the tokens: a sim that sees a token can rely on them.
         self._tokens = [live.declare_token(keys.controller_live_key(self.instance, r)) for r in targets]
@@ -71,6 +84,11 @@ class ControllerService:
                     break
                 if kind == "state":
                     self._on_state(item)
+                elif kind == "sim":
+                    self._on_sim(item)
+                elif kind == "lease":
+                    self._on_lease(*item)
+            self._ask_leases()
             now = time.monotonic()
             if now - self._last_status >= 1.0 / keys.STATUS_HZ:
                 self._last_status = now
@@ -82,6 +100,71 @@ class ControllerService:
             robot, payload = out
             self._pub(robot, keys.COMMAND).put(payload)
 
+    # -- leases -------------------------------------------------------------------------------
+    def _serves(self, robot: str) -> bool:
+        return self.robots is None or robot in self.robots
+
+    def _on_sim(self, sample: zenoh.Sample) -> None:
+        try:
+            robot = keys.parse_sim_live_key(str(sample.key_expr))
+        except ValueError:
+            return
+        if not self._serves(robot):
+            return
+        if sample.kind == zenoh.SampleKind.PUT:
+            if len(self.sims) < MAX_ROBOTS:
+                self.sims.add(robot)
+                self.dispatch.want_lease.add(robot)
+        else:
+            self.sims.discard(robot)
+            self.dispatch.leases.pop(robot, None)
+            self._asked.pop(robot, None)
+
+    def _ask_leases(self) -> None:
+        want = self.dispatch.want_lease
+        if not want:
+            return
+        now = time.monotonic()
+        for robot in list(want):
+            if robot not in self.sims:
+                want.discard(robot)  # no such sim (yet): its token's arrival asks
+                continue
+            if now - self._asked.get(robot, -1e9) < LEASE_RETRY_S:
+                continue
+            want.discard(robot)
+            self._asked[robot] = now
+            self.request_lease(robot)
+
+    def request_lease(self, robot: str, op: str = "acquire", to: str | None = None) -> None:
+        """Ask the sim of ``robot`` for its lease (or give it away); the reply comes to the inbox."""
+        body = {"instance": self.instance, "secret": self._secret, "op": op, **({"to": to} if to else {})}
+        put = self.inbox.put
+
+        def on_reply(rep: zenoh.Reply) -> None:
+            put("lease", (robot, rep))
+
+        self.session.get(keys.lease_key(robot), on_reply, payload=dumps(body), encoding=JSON,
+                         timeout=LEASE_TIMEOUT_S)
+
+    def _on_lease(self, robot: str, rep: zenoh.Reply) -> None:
+        ok = rep.ok
+        if ok is None or too_large(ok.payload):
+            return
+        try:
+            body = loads(ok.payload)
+            holder = body.get("holder") is True and body.get("holder_instance") == self.instance
+            held = HeldLease(int(body["lease"]), bytes.fromhex(body["key"])) if holder else None
+        except (ValueError, TypeError, KeyError, AttributeError):
+            self.dispatch.drops.add(keys.lease_key(robot), "bad_reply")
+            return
+        if held is None:
+            self.dispatch.leases.pop(robot, None)
+            return
+        if self.dispatch.leases.get(robot) != held:
+            log.info("controller %s holds the lease of %s (epoch %d)", self.instance, robot, held.epoch)
+        self.dispatch.leases[robot] = held
+
+    # -- status -------------------------------------------------------------------------------
     def _publish_status(self, now: float) -> None:
         for robot, stats in list(self.dispatch.stats.items()):
             if now - stats.last_seen > ACTIVE_S:

@@ -10,6 +10,7 @@ import zenoh
 from pushlab.sim.run import HEALTH_OK, EpisodeRun
 from pushlab.state import JointCommand
 from pushlab.transport import keys
+from pushlab.transport.auth import seal
 from pushlab.transport.messages import (
     ENCODING,
     DropCounter,
@@ -59,8 +60,11 @@ class SimPublishers:
                 d.undeclare()
         self._decl.clear()
 
-    def send_state(self, r: EpisodeRun) -> None:
-        self.state.put(encode_state(self.robot, r.id, r.segment_config, r.state, r.segment, r.origin))
+    def send_state(self, r: EpisodeRun, lease_epoch: int, key: bytes) -> None:
+        """The readings of the tick, sealed with the lease's key (only its holder can read them
+        as the sim's: ``pushlab.transport.auth``)."""
+        body = encode_state(self.robot, r.id, r.segment_config, r.state, r.segment, r.origin, lease=lease_epoch)
+        self.state.put(seal(key, body))
 
     def telemetry(self, r: EpisodeRun) -> None:
         """truth / joints / zmp / bodies of the current tick. Its log row waits for the answer to

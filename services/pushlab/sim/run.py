@@ -74,6 +74,8 @@ class EpisodeRun:
     last_cmd: JointCommand | None = None
     last_cmd_segment: int = -1  # segment of the last command from a controller
     strategy: Strategy | None = None
+    lease_epoch: int | None = None  # the control lease this run's segment is driven under
+    lease_holder: str | None = None
     # counters
     deadline_misses: int = 0
     consecutive_misses: int = 0

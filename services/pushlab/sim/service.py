@@ -22,6 +22,7 @@ from typing import Any
 import zenoh
 
 from pushlab.sim.inputs import accept_command, declare_inputs
+from pushlab.sim.lease import ControlLease
 from pushlab.sim.presence import ControllerPresence
 from pushlab.sim.publish import SimPublishers, sim_status
 from pushlab.sim.run import EpisodeRun, RunMode
@@ -57,6 +58,7 @@ class SimService:
         self.active_run: EpisodeRun | None = None  # the episode being run, if any
         self.episodes = 0
         self.controllers = ControllerPresence(self.robot)
+        self.lease = ControlLease(self.controllers)
         self.stopping = False
         self._last_status = 0.0
         self.idle_state = IDLE  # what status says between episodes: idle | finished
@@ -126,10 +128,11 @@ class SimService:
     # -- one tick -----------------------------------------------------------------------------
     def _tick(self, r: EpisodeRun) -> None:
         if r.mode == RunMode.WAITING:
-            if not self.controllers:
+            if self.lease.grant is None:
                 self._pump(0.05)
                 return
             r.mode = RunMode.RUNNING
+            self._hold_lease(r)
             r.wall_start = r.next_tick = r.plant.wall_start = time.perf_counter()
             self.publish_status()
         running = r.mode == RunMode.RUNNING
@@ -173,7 +176,9 @@ class SimService:
 
     def _send_state(self, r: EpisodeRun) -> None:
         r.sent_at = time.perf_counter()
-        self.pub.send_state(r)
+        g = self.lease.grant
+        if g is not None:  # no holder: nobody could read it (the wait degrades, the lease may return)
+            self.pub.send_state(r, g.epoch, g.key)
 
     def _await_command(self, r: EpisodeRun, tick_start: float) -> JointCommand | None:
         tm = self.timing
@@ -236,26 +241,38 @@ class SimService:
 
     def _maybe_resume(self, r: EpisodeRun) -> None:
         now = time.perf_counter()
-        if not self.controllers or not r.settled():
+        if self.lease.grant is None or not r.settled():
             return
         if self.controllers.new_controller or now - r.last_attempt >= self.timing.retry_s:
             self.controllers.new_controller = False
             r.last_attempt = now
             r.resume(now)
+            self._hold_lease(r)
             log.info("sim %s: controller back, segment %d from %s", self.robot, r.segment, r.origin)
             self.publish_status()
 
     def _on_live(self, sample: zenoh.Sample) -> None:
-        change = self.controllers.on_live(sample)
-        if change is None:
+        if self.controllers.on_live(sample) is None:
             return
+        self.on_lease_change(self.lease.update())
+
+    def on_lease_change(self, moved: bool) -> None:
+        """After the lease may have moved: a running episode whose holder changed degrades (the
+        new holder takes over in a new segment, once the robot stands still)."""
         r = self.active_run
-        if change is False and not self.controllers and r is not None and r.mode == RunMode.RUNNING:
-            self._degrade(r, "controller lost (liveliness)")
+        g = self.lease.grant
+        if moved and r is not None and r.mode == RunMode.RUNNING and (g is None or g.epoch != r.lease_epoch):
+            gone = r.lease_holder not in self.controllers.instances()
+            self._degrade(r, "controller lost (liveliness)" if gone else "lease handed over")
         self.publish_status()
 
+    def _hold_lease(self, r: EpisodeRun) -> None:
+        """The episode runs (from now on) under the current lease."""
+        g = self.lease.grant
+        r.lease_epoch, r.lease_holder = (None, None) if g is None else (g.epoch, g.holder)
+
     def _on_command(self, sample: zenoh.Sample, want: EpisodeRun | None) -> JointCommand | None:
-        msg = accept_command(sample, self.robot, self.active_run, want is not None, self.drops)
+        msg = accept_command(sample, self.robot, self.active_run, want is not None, self.drops, self.lease.key)
         if msg is None:
             return None
         self._ctrl_us = msg.ctrl_us
@@ -284,6 +301,7 @@ class SimService:
         last = self.last_run_status if self.active_run is None else None
         body = sim_status(state or self.idle_state, self.active_run, last, len(self.controllers), self.episodes,
                           self.drops)
+        body["lease"] = self.lease.status()
         self._last_status = time.perf_counter()
         self.pub.status_body(body)
 

@@ -1,4 +1,5 @@
-"""The sim worker's control verbs (``pushlab/<robot>/control/<verb>``) and its model queryable.
+"""The sim worker's control verbs (``pushlab/<robot>/control/<verb>``), its model queryable and
+its lease queryable (``pushlab/<robot>/lease``, see ``lease.py``).
 
 Requests are parsed and validated by ``pushlab.transport.requests`` (pushes by ``PushSpec``,
 episodes by ``EpisodeConfig``); this module turns an accepted request into a change of the
@@ -16,11 +17,13 @@ from pushlab.episode.runner import EpisodeSim
 from pushlab.robot import JOINT_NAMES, model_xml_path
 from pushlab.sim.publish import JSON
 from pushlab.sim.run import EpisodeRun
-from pushlab.transport import keys
+from pushlab.transport import auth, keys
+from pushlab.transport.limits import too_large
 from pushlab.transport.messages import encode
 from pushlab.transport.requests import (
     ControlRequestError,
     EmptyRequest,
+    LeaseRequest,
     PushRequest,
     StartRequest,
     error_body,
@@ -59,6 +62,12 @@ class ControlVerbs:
             query.reply(key, encode("model", model_body(), svc.robot), encoding=JSON)
             return
         verb = rest.split("/", 1)[1] if rest.startswith(keys.CONTROL + "/") else rest
+        if too_large(query.payload):
+            svc.drops.add(key, "too_large")
+            query.reply_err(error_body(verb, svc.robot, f"{verb}: request too large"), encoding=JSON)
+            return
+        if rest != keys.LEASE and verb not in keys.CONTROL_VERBS:
+            verb = f"{keys.CONTROL}/{verb}"  # e.g. control/lease: not a control verb
         try:
             req = parse_request(verb, query.payload)
         except ControlRequestError as exc:
@@ -71,6 +80,22 @@ class ControlVerbs:
             query.reply_err(error_body(verb, svc.robot, str(exc)), encoding=JSON)
             return
         query.reply(key, reply(verb, svc.robot, **body), encoding=JSON)
+
+    def lease(self, req: LeaseRequest) -> dict:
+        """Grant (or give away) the control lease; the key only to its proven holder."""
+        svc = self.svc
+        if not auth.proves(req.instance, req.secret):
+            svc.drops.add(keys.lease_key(svc.robot), "bad_secret")
+            raise ControlRequestError("lease: the secret does not match the instance")
+        lease = svc.lease
+        if req.op == "release":
+            svc.on_lease_change(lease.release(req.instance, req.to))
+            return {"released": lease.holder() != req.instance, **lease.status()}
+        grant = lease.claim(req.instance)
+        svc.on_lease_change(False)
+        if grant is None:
+            return {"holder": False, "lease": lease.epoch, "holder_instance": lease.holder()}
+        return {"holder": True, "lease": grant.epoch, "holder_instance": grant.holder, "key": grant.key.hex()}
 
     def start(self, req: StartRequest) -> dict:
         svc = self.svc

@@ -14,6 +14,7 @@ Layout (``<robot>`` is one key chunk, see :func:`check_robot_id`)::
     pushlab/<robot>/bodies           sim, BODIES_HZ of sim time
     pushlab/<robot>/model            queryable on the sim: the robot's MJCF
     pushlab/<robot>/control/<verb>   queryable on the sim: start | push | stop | reset
+    pushlab/<robot>/lease            queryable on the sim: the control lease (its key to its holder only)
     pushlab/classifier/<task>        queryable on the classifier
     pushlab/@live/<role>/<id>[/...]  liveliness tokens (``**`` never matches ``@live``)
 """
@@ -37,6 +38,7 @@ STATUS = "status"
 BODIES = "bodies"
 MODEL = "model"
 CONTROL = "control"
+LEASE = "lease"
 PREDICTION = "prediction"  # classifier answers, published by whoever asked (the recorder logs them)
 
 #: Streams published under ``pushlab/<robot>/``.
@@ -74,7 +76,7 @@ def robot_key(robot: str, stream: str) -> str:
     """``pushlab/<robot>/<stream>`` (also accepts ``*`` for any robot)."""
     if robot != "*":
         check_robot_id(robot)
-    if stream not in STREAMS and stream != MODEL:
+    if stream not in STREAMS and stream not in (MODEL, LEASE):
         raise ValueError(f"unknown stream {stream!r}")
     return f"{PREFIX}/{robot}/{stream}"
 
@@ -121,6 +123,24 @@ def bodies_key(robot: str) -> str:
 
 def model_key(robot: str) -> str:
     return robot_key(robot, MODEL)
+
+
+def lease_key(robot: str) -> str:
+    """``pushlab/<robot>/lease``: the sim's queryable of the robot's control lease."""
+    return robot_key(robot, LEASE)
+
+
+def sim_live_selector() -> str:
+    """Liveliness selector for every sim worker's token."""
+    return f"{PREFIX}/{LIVE}/{ROLE_SIM}/*"
+
+
+def parse_sim_live_key(key: str) -> str:
+    """``pushlab/@live/sim/<robot>`` -> ``robot``."""
+    parts = str(key).split("/")
+    if len(parts) != 4 or parts[:3] != [PREFIX, LIVE, ROLE_SIM]:
+        raise ValueError(f"not a sim liveliness key: {key!r}")
+    return check_robot_id(parts[3])
 
 
 def prediction_key(robot: str) -> str:

@@ -171,10 +171,12 @@ def _shallow(obj: Any, names: tuple[str, ...]) -> dict:
 
 def encode_state(
     robot: str, episode: str, config: dict, state: SensorReadings, segment: int = 0,
-    origin: list[float] | None = None,
+    origin: list[float] | None = None, **extra: Any,
 ) -> bytes:
-    """The ``state`` message: the sensors' readings (never ground truth) and the segment's plan."""
-    body = {"episode": episode, "segment": segment, "origin": origin or [0.0, 0.0, 0.0], "config": config}
+    """The ``state`` message: the sensors' readings (never ground truth) and the segment's plan;
+    ``extra`` (e.g. ``lease``, the control lease's epoch) rides in the envelope."""
+    body = {"episode": episode, "segment": segment, "origin": origin or [0.0, 0.0, 0.0], "config": config,
+            **extra}
     return encode("state", {**body, **_shallow(state, _STATE_NAMES)}, robot)
 
 
@@ -410,6 +412,7 @@ class StatusMsg:
     cores: int | None = None
     cores_built: int | None = None
     step_us_mean: float | None = None
+    lease: dict | None = None  # sim: {holder, epoch, claimed}; controller: {epoch} of the lease it holds
     robot: str | None = None
 
 

@@ -9,12 +9,14 @@ accepted over Zenoh with the same bounds, and a refused one gets the same reason
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from pushlab.episode.config import EpisodeConfig
+from pushlab.transport import auth
 from pushlab.transport.codec import as_bytes
+from pushlab.transport.limits import MAX_PAYLOAD_BYTES, payload_len
 from pushlab.transport.messages import DecodeError, encode, loads
 from pushlab.vocabulary import Clock, PushMode, SensorProfile
 from pushlab.world.pushes import PushSpec
@@ -107,8 +109,22 @@ class EmptyRequest(_Req):
     """``control/stop`` and ``control/reset`` take no fields."""
 
 
+_INSTANCE = rf"^[0-9a-f]{{{auth.INSTANCE_HEX}}}$"
+
+
+class LeaseRequest(_Req):
+    """``pushlab/<robot>/lease``: a controller instance asks for (or gives away) the control lease,
+    proving it is ``instance`` with its ``secret``."""
+
+    instance: str = Field(pattern=_INSTANCE)
+    secret: str = Field(min_length=auth.SECRET_HEX, max_length=auth.SECRET_HEX)
+    op: Literal["acquire", "release"] = "acquire"
+    to: str | None = Field(None, pattern=_INSTANCE)  # release: hand the lease to this instance
+
+
 REQUESTS: dict[str, type[_Req]] = {
     "start": StartRequest, "push": PushRequest, "stop": EmptyRequest, "reset": EmptyRequest,
+    "lease": LeaseRequest,
 }
 
 
@@ -125,6 +141,8 @@ def parse_request(verb: str, payload: Any) -> _Req:
     model = REQUESTS.get(verb)
     if model is None:
         raise ControlRequestError(f"unknown verb {verb!r}; one of {sorted(REQUESTS)}")
+    if payload_len(payload) > MAX_PAYLOAD_BYTES:
+        raise ControlRequestError(f"{verb}: request larger than {MAX_PAYLOAD_BYTES} bytes")
     raw = as_bytes(payload)
     if not raw.strip():
         obj: Any = {}
