@@ -1,6 +1,7 @@
 """The classifier's connection limits on a real server (``pushlab serve classifier`` on
-loopback): a connection cap (503 past it), idle keep-alive connections closed, and a client
-that hangs up mid-request counted in ``/metrics`` as ``client_closed``, not as a 500."""
+loopback): a connection cap (503 past it), idle connections closed (new ones and keep-alive
+ones), a request that trickles in (slowloris) cut off, and a client that hangs up mid-request
+counted in ``/metrics`` as ``client_closed``, not as a 500."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import os
 import socket
 import subprocess
 import sys
+import time
 
 import httpx
 import pytest
@@ -18,6 +20,7 @@ from tests.helpers.waiting import wait_until
 from tests.unit.test_classifier_model import make_model
 
 LIMIT = 4
+REQUEST_TIMEOUT_S = 2.0
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +31,8 @@ def server(tmp_path_factory):
     store.promote(store.load(make_model().id))
     port = free_port()
     env = os.environ | {"PUSHLAB_CLASSIFIER_LIMIT_CONCURRENCY": str(LIMIT),
-                        "PUSHLAB_CLASSIFIER_TIMEOUT_KEEP_ALIVE": "1"}
+                        "PUSHLAB_CLASSIFIER_TIMEOUT_KEEP_ALIVE": "1",
+                        "PUSHLAB_CLASSIFIER_TIMEOUT_REQUEST": str(REQUEST_TIMEOUT_S)}
     proc = subprocess.Popen([sys.executable, "-m", "pushlab.cli", "serve", "classifier", "--port", str(port),
                              "--models", str(store.root), "--no-zenoh"], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -83,3 +87,45 @@ def test_an_idle_keep_alive_connection_is_closed(server):
             got += s.recv(4096)
         assert got.startswith(b"HTTP/1.1 200")
         assert s.recv(4096) == b""  # the server closed the idle connection (keep-alive 1 s)
+
+
+def _closed_within(s: socket.socket, seconds: float) -> bool:
+    """Whether the server closes ``s`` (recv gives b"") within ``seconds``; what it sent before is ignored."""
+    s.settimeout(seconds)
+    try:
+        while s.recv(4096):
+            pass
+        return True
+    except TimeoutError:
+        return False
+
+
+def test_a_new_connection_that_sends_nothing_is_closed(server):
+    with socket.create_connection(("127.0.0.1", server)) as s:
+        assert _closed_within(s, 15)
+
+
+def test_a_request_trickling_in_is_cut_off(server):
+    """One header byte every 0.25 s keeps a connection busy for ever without a request timeout."""
+    with socket.create_connection(("127.0.0.1", server)) as s:
+        t0 = time.monotonic()
+        s.sendall(b"GET /livez HTTP/1.1\r\nHost: x\r\n")
+        closed = False
+        for byte in b"X-Slow: " + b"a" * 200:
+            try:
+                s.sendall(bytes([byte]))
+            except OSError:  # the server closed it
+                closed = True
+                break
+            time.sleep(0.25)
+        elapsed = time.monotonic() - t0
+        assert closed or _closed_within(s, 5), "a slowloris request was never cut off"
+        assert elapsed < REQUEST_TIMEOUT_S + 10  # cut off near the timeout, not after all 208 bytes (52 s)
+
+
+def test_a_body_trickling_in_is_cut_off(server):
+    with socket.create_connection(("127.0.0.1", server)) as s:
+        s.sendall(b"POST /v1/classify HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  b"Content-Length: 100\r\n\r\n{")
+        assert _closed_within(s, REQUEST_TIMEOUT_S + 10)
+    assert _get(server, "/livez").status_code == 200  # and the server serves on

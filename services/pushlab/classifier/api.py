@@ -80,7 +80,11 @@ def serve(settings: Settings, app: FastAPI | None = None) -> None:
     """Run ``app`` (default: ``create_app(settings)``) in one uvicorn worker until interrupted."""
     import uvicorn
 
+    from pushlab.classifier.http_protocol import guarded_protocol
+
     app = app if app is not None else create_app(settings)
     print(f"classifier on http://{settings.host}:{settings.port} (models: {settings.models})", file=sys.stderr)
     uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning", access_log=False,
+                http=guarded_protocol(settings.timeout_request),
+                h11_max_incomplete_event_size=settings.max_header_bytes,
                 limit_concurrency=settings.limit_concurrency, timeout_keep_alive=settings.timeout_keep_alive)

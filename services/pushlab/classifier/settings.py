@@ -44,7 +44,9 @@ class Settings(BaseSettings):
     max_body: int = Field(DEFAULT_MAX_BODY, gt=0)  # bytes; larger requests get 413
     max_json_depth: int = Field(MAX_JSON_DEPTH, gt=0)  # nesting of a request body; deeper gets 422
     limit_concurrency: int = Field(256, gt=0)  # connections + tasks uvicorn holds; past it: 503
-    timeout_keep_alive: int = Field(5, gt=0)  # s an idle keep-alive connection stays open
+    timeout_keep_alive: int = Field(5, gt=0)  # s an idle connection (new or between requests) stays open
+    timeout_request: float = Field(10.0, gt=0)  # s from a request's first byte to its last (slowloris)
+    max_header_bytes: int = Field(16 * 1024, gt=0)  # request line + headers; larger: 400
     # Bearer token of ``POST /v1/models`` and ``POST /v1/models/{id}/promote``; None: both are off.
     # Environment only (a flag would show it in ``ps``).
     token: SecretStr | None = None
