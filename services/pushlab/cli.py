@@ -13,6 +13,7 @@ import sys
 #: Modules whose ``register(sub, serve_sub)`` adds commands, in help order.
 COMMAND_MODULES: tuple[str, ...] = (
     "pushlab.walk_cli",
+    "pushlab.map_cli",
     "pushlab.sim.cli",
     "pushlab.controller.cli",
     "pushlab.router.cli",

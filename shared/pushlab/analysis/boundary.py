@@ -19,23 +19,33 @@ import numpy as np
 from pushlab import robot
 from pushlab.config import DEFAULT_GAIT, GAITS, PUSH_LEVEL_NAMES
 from pushlab.control.recovery.capturability import bounds
-from pushlab.episode.runner import EpisodeConfig, run_episode
+from pushlab.episode.runner import EarlyStop, EpisodeConfig, run_episode
 from pushlab.vocabulary import PushMode, SensorProfile, Strategy, StrategySet, Support
 from pushlab.world.pushes import PushSpec
 
 FIRST_PUSH_S = 2.0  # the walk is established by then
 STEPS = 12
 MAX_IMPULSE_NS = 30.0
-BISECTION_ITERATIONS = 7
+#: The bisection ends when its bracket spans this much COM velocity change (m/s, measured).
+TOLERANCE_DV_MPS = 0.01
+#: A trial stops once the robot walks again this many footsteps after the push (``EarlyStop``);
+#: it gives the full episode's ``recovered`` (tests/integration/test_push_map.py).
+STOP_STEPS = 4
+#: The first bracket of a search, as fractions of the one-step bound at the push's phase (in impulse).
+BRACKET = (0.3, 1.5)
 
 
 @dataclass(frozen=True)
 class Probe:
+    """One search: a walk pushed at ``time_s`` toward ``angle_deg`` with an exact impulse."""
+
     gait: str
     strategies: str
     time_s: float
     angle_deg: float
     sensors: str = SensorProfile.REALISTIC
+    steps: int = STEPS  # the plan's footsteps
+    stop_steps: int | None = STOP_STEPS  # None: every trial runs to the end of its plan
 
 
 def push_times(gait: str, phases: int) -> list[float]:
@@ -48,7 +58,7 @@ def probe_config(probe: Probe, impulse: float) -> EpisodeConfig:
     """The episode of one bisection step: the probe's walk, pushed by an exact ``impulse`` (N s)."""
     return EpisodeConfig(
         gait=probe.gait,
-        steps=STEPS,
+        steps=probe.steps,
         strategies=probe.strategies,
         pushes=[PushSpec(PushMode.IMPULSE, probe.time_s, probe.angle_deg, impulse_ns=impulse)],
         sensors=probe.sensors,
@@ -57,32 +67,65 @@ def probe_config(probe: Probe, impulse: float) -> EpisodeConfig:
 
 def trial(probe: Probe, impulse: float) -> tuple[bool, float]:
     """(recovered, the COM velocity change the push caused along its direction, measured)."""
-    push = run_episode(probe_config(probe, impulse)).summary()["pushes"][0]
+    stop = None if probe.stop_steps is None else EarlyStop(probe.stop_steps)
+    push = run_episode(probe_config(probe, impulse), stop=stop).summary()["pushes"][0]
     return bool(push["recovered"]), float(push["delta_v_mps"])
 
 
-def largest_recoverable_impulse(probe: Probe) -> tuple[float, float]:
-    """(the largest recovered impulse, N s, and the COM velocity change it caused, m/s)."""
-    lo, hi = 0.0, MAX_IMPULSE_NS
-    ok, dv = trial(probe, hi)
-    if ok:
-        return hi, dv
-    lo_dv = 0.0
-    for _ in range(BISECTION_ITERATIONS):
+def largest_recoverable_impulse(probe: Probe, bracket: tuple[float, float] | None = None,
+                                tolerance_dv: float = TOLERANCE_DV_MPS,
+                                lo_dv: float | None = None) -> tuple[float, float]:
+    """(the largest recovered impulse, N s, and the COM velocity change it caused, m/s).
+
+    Bisects ``bracket`` (default 0 .. ``MAX_IMPULSE_NS``) until it spans ``tolerance_dv`` of
+    measured velocity change. Its ends are guesses, tried only when the search ends at one: an
+    upper end that is recovered moves the bracket up (to ``MAX_IMPULSE_NS`` at most), a lower end
+    that falls moves it down to 0. ``lo_dv``: the measured change of the lower end, if it was
+    already found recovered.
+    """
+    lo, hi = bracket or (0.0, MAX_IMPULSE_NS)
+    lo, hi = max(0.0, lo), min(MAX_IMPULSE_NS, hi)
+    lo_known, hi_known = lo == 0.0 or lo_dv is not None, False
+    lo_dv = lo_dv or 0.0
+    per_ns = 1.0 / robot.geometry().mass  # velocity change per impulse, refined by each trial
+    while per_ns * (hi - lo) > tolerance_dv:
         mid = 0.5 * (lo + hi)
         ok, dv = trial(probe, mid)
+        per_ns = dv / mid if dv > 0.0 else per_ns
         if ok:
-            lo, lo_dv = mid, dv
+            lo, lo_dv, lo_known = mid, dv, True
         else:
-            hi = mid
+            hi, hi_known = mid, True
+    if not hi_known:  # every push tried was recovered: is the upper end?
+        ok, dv = trial(probe, hi)
+        if ok:
+            return (hi, dv) if hi >= MAX_IMPULSE_NS else largest_recoverable_impulse(
+                probe, (hi, min(MAX_IMPULSE_NS, 2.0 * hi)), tolerance_dv, dv)
+    if not lo_known:  # every push tried fell: is the lower end recovered?
+        ok, dv = trial(probe, lo)
+        if not ok:
+            return largest_recoverable_impulse(probe, (0.0, lo), tolerance_dv)
+        lo_dv = dv
     return lo, lo_dv
 
 
+def first_bracket(step1_dv: float, mass: float, floor_dv: float) -> tuple[float, float]:
+    """The guessed bracket (N s) of a search: ``BRACKET`` times the one-step bound at the phase
+    (``step1_dv``, m/s, at least ``floor_dv``), as impulse."""
+    guess = max(step1_dv, floor_dv) * mass
+    return BRACKET[0] * guess, BRACKET[1] * guess
+
+
+def nominal_walk(gait: str, sensors: str = SensorProfile.REALISTIC, steps: int = STEPS) -> dict[str, np.ndarray]:
+    """The log of the unpushed walk the searches perturb (bare gait, no recovery strategy)."""
+    return run_episode(EpisodeConfig(gait=gait, steps=steps, strategies=StrategySet.NONE, sensors=sensors)).log
+
+
 def nominal_offsets(gait: str, times: list[float], angle_deg: float,
-                    sensors: str = SensorProfile.REALISTIC) -> dict[float, tuple[float, bool]]:
-    """(capture point ahead of the stance sole along the push, double support?) at each push time."""
-    r = run_episode(EpisodeConfig(gait=gait, steps=STEPS, strategies=StrategySet.NONE, sensors=sensors))
-    log = r.log
+                    sensors: str = SensorProfile.REALISTIC, log: dict | None = None) -> dict[float, tuple[float, bool]]:
+    """(capture point ahead of the stance sole along the push, double support?) at each push time
+    (of ``log``, the unpushed walk, run here when not given)."""
+    log = nominal_walk(gait, sensors) if log is None else log
     u = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))])
     out = {}
     for t in times:
@@ -133,13 +176,18 @@ def boundary(gait: str = DEFAULT_GAIT, angle_deg: float = 0.0, phases: int = 8, 
              sensors: str = SensorProfile.REALISTIC) -> dict:
     mass = robot.geometry().mass
     times = push_times(gait, phases)
-    probes = [Probe(gait, s, t, angle_deg, sensors) for s in StrategySet for t in times]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        found = list(pool.map(largest_recoverable_impulse, probes))
     from pushlab.control.controller import WalkingController  # z_c of the gait, as the controller uses it
 
     z_c = WalkingController(gait, steps=0).z_c
     offsets = nominal_offsets(gait, times, angle_deg, sensors)
+    step_width = GAITS[gait].step_width
+    analytic_at = {t: bounds(z_c, angle_deg, double_support=offsets[t][1], step_width=step_width).as_dv(offsets[t][0])
+                   for t in times}
+    standing = bounds(z_c, angle_deg, double_support=True, step_width=step_width).as_dv()
+    probes = [Probe(gait, s, t, angle_deg, sensors) for s in StrategySet for t in times]
+    brackets = [first_bracket(analytic_at[p.time_s]["step1"], mass, 0.5 * standing["step1"]) for p in probes]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        found = list(pool.map(largest_recoverable_impulse, probes, brackets))
     per_phase: dict[str, dict] = {}
     for probe, (impulse, dv) in zip(probes, found, strict=True):
         key = f"{probe.time_s:.3f}"
@@ -147,13 +195,10 @@ def boundary(gait: str = DEFAULT_GAIT, angle_deg: float = 0.0, phases: int = 8, 
         entry["measured"][probe.strategies] = dv  # measured on the plant, not impulse / mass
         entry["impulse_ns"][probe.strategies] = impulse
     for t in times:
-        offset, double = offsets[t]
-        b = bounds(z_c, angle_deg, double_support=double, step_width=GAITS[gait].step_width)
-        per_phase[f"{t:.3f}"]["analytic"] = b.as_dv(offset)
-        per_phase[f"{t:.3f}"]["capture_point_offset_m"] = offset
+        per_phase[f"{t:.3f}"]["analytic"] = analytic_at[t]
+        per_phase[f"{t:.3f}"]["capture_point_offset_m"] = offsets[t][0]
     measured = {s: min(per_phase[k]["measured"][s] for k in per_phase) for s in StrategySet}
     analytic = {name: min(per_phase[k]["analytic"][name] for k in per_phase) for name in BANDS}
-    standing = bounds(z_c, angle_deg, double_support=True, step_width=GAITS[gait].step_width).as_dv()
     return {
         "gait": gait,
         "direction_deg": angle_deg,

@@ -51,12 +51,47 @@ def make_world(cfg: EpisodeConfig, controller: WalkingController | None = None) 
     return world, state
 
 
+@dataclass(frozen=True)
+class EarlyStop:
+    """Stop an episode as soon as its pushes' outcome is known (the sweeps' option; off by default).
+
+    A fall ends every episode anyway. Short of one, the episode stops once every push has been
+    delivered and the controller has since completed ``steps`` footsteps and is walking again (no
+    recovery under way): the stopped summary says ``stopped_early`` and counts its pushes
+    recovered. An episode that reaches neither runs to the end of its plan as usual.
+    """
+
+    steps: int = 4
+
+    def __post_init__(self) -> None:
+        if self.steps < 1:
+            raise ValueError("EarlyStop.steps must be >= 1")
+
+
+class _StopWatch:
+    """Watches an episode for its ``EarlyStop``: the footsteps completed since the last push ended."""
+
+    def __init__(self, rule: EarlyStop, pushes: int):
+        self.rule = rule
+        self.pushes = pushes
+        self.base: int | None = None  # steps completed when the last push ended
+
+    def reached(self, plant: EpisodeSim) -> bool:
+        cmd = plant.last_command
+        if cmd is None or plant.finished() or len(plant.pushes) < self.pushes:
+            return False
+        if self.base is None:
+            self.base = cmd.steps_completed
+        return cmd.steps_completed - self.base >= self.rule.steps and cmd.strategy == Strategy.WALK
+
+
 @dataclass
 class EpisodeResult:
     """A finished in-process episode: its summary and its per-tick log (``EpisodeLogger.log()``)."""
 
     summary_dict: dict
     log: dict[str, np.ndarray]
+    stopped_early: bool = False  # ended by an ``EarlyStop`` (walking again after its pushes)
 
     def summary(self) -> dict:
         return self.summary_dict
@@ -124,6 +159,11 @@ class EpisodeSim:
     def finished(self) -> bool:
         return self.fell or self.done
 
+    @property
+    def last_command(self) -> JointCommand | None:
+        """The command that produced the current state (None before the first)."""
+        return self._pending
+
     def summary(self, extra: dict | None = None) -> dict:
         self.flush()
         wall = 0.0 if self.wall_start is None else time.perf_counter() - self.wall_start
@@ -174,18 +214,30 @@ class Episode:
         self.plant.step(self.controller.step(self.plant.state))
         return not self.plant.finished()
 
-    def run(self) -> EpisodeResult:
+    def run(self, stop: EarlyStop | None = None) -> EpisodeResult:
+        """Run to the end of the plan or a fall; with ``stop``, also until its rule is reached."""
+        watch = None if stop is None else _StopWatch(stop, len(self.cfg.pushes))
+        stopped = False
         while self.tick():
-            pass
-        return EpisodeResult(self.plant.summary(), self.plant.logger.log())
+            if watch is not None and watch.reached(self.plant):
+                stopped = True
+                break
+        summary = self.plant.summary()
+        if stopped:
+            summary["stopped_early"] = True
+            for push in summary["pushes"]:
+                push["recovered"] = True  # walking again, ``stop.steps`` footsteps after the pushes
+        return EpisodeResult(summary, self.plant.logger.log(), stopped)
 
 
-def run_episode(cfg: EpisodeConfig, push_level_policy=None) -> EpisodeResult:
-    return Episode(cfg, push_level_policy).run()
+def run_episode(cfg: EpisodeConfig, push_level_policy=None, stop: EarlyStop | None = None) -> EpisodeResult:
+    """The episode of ``cfg`` run in-process (to its end, or until ``stop``'s rule is reached)."""
+    return Episode(cfg, push_level_policy).run(stop)
 
 
 __all__ = [
     "HASHED_FIELDS",
+    "EarlyStop",
     "Episode",
     "EpisodeConfig",
     "EpisodeLogger",

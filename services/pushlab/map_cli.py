@@ -1,0 +1,77 @@
+"""`pushlab map`: the phase-by-direction push-recovery map (``pushlab.analysis.push_map``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from pushlab.analysis.boundary import STEPS, TOLERANCE_DV_MPS
+from pushlab.analysis.push_map import EDGE_FACTORS, STEPS_AFTER, MapSettings
+from pushlab.config import DEFAULT_GAIT, GAIT_NAMES
+from pushlab.vocabulary import StrategySet
+from pushlab.walk_cli import STRATEGY_SET_NAMES, add_sensors_argument
+
+
+def register(sub, serve_sub) -> None:
+    m = sub.add_parser("map", help="largest recovered push per direction and gait phase (a map with a figure)")
+    m.add_argument("--gait", choices=GAIT_NAMES, default=DEFAULT_GAIT)
+    m.add_argument("--directions", type=int, default=8, help="push directions, every 360/N deg (default 8)")
+    m.add_argument("--phases", type=int, default=8, help="push instants over one gait cycle (default 8)")
+    m.add_argument("--strategies", choices=STRATEGY_SET_NAMES, default=StrategySet.ANKLE_HIP_STEP.value)
+    add_sensors_argument(m)
+    m.add_argument("--workers", type=int, default=None, help="local processes (default: os.cpu_count())")
+    m.add_argument("--dask-scheduler", default=None, metavar="ADDR",
+                   help="run the cells on this Dask scheduler (tcp://host:port) instead of local processes")
+    m.add_argument("--out", required=True, metavar="DIR", help="writes DIR/map.json, cells.parquet, map.png")
+    m.add_argument("--json", action="store_true", help="print map.json's object instead of the table")
+    m.add_argument("--compare", default=None, metavar="OTHER_DIR", help="another map drawn over the polar plot")
+    m.add_argument("--steps-after", type=int, default=STEPS_AFTER,
+                   help=f"footsteps to walk after the push to pass (default {STEPS_AFTER})")
+    m.add_argument("--tolerance", type=float, default=TOLERANCE_DV_MPS, metavar="DV_MPS",
+                   help=f"bisection resolution in COM velocity change (default {TOLERANCE_DV_MPS} m/s)")
+    m.add_argument("--edge-factors", default=",".join(f"{f:g}" for f in EDGE_FACTORS), metavar="F,F,...",
+                   help="pushes tried around each edge, as multiples of its impulse")
+    m.add_argument("--steps", type=int, default=STEPS, help=f"the walk's planned footsteps (default {STEPS})")
+    m.set_defaults(func=_map)
+
+
+def _settings(args: argparse.Namespace) -> MapSettings:
+    try:
+        factors = tuple(float(f) for f in args.edge_factors.split(",") if f.strip())
+    except ValueError:
+        raise ValueError(f"--edge-factors must be numbers separated by commas: {args.edge_factors!r}") from None
+    return MapSettings(args.gait, args.directions, args.phases, args.strategies, args.sensors, args.steps_after,
+                       args.tolerance, factors, args.steps)
+
+
+def format_map(result: dict) -> str:
+    """The weakest phase per direction, in m/s and as a Froude number."""
+    lines = [f"push map: {result['gait']} gait, {result['sensors']} sensors, {result['strategies']}, "
+             f"z_com {result['z_com_m']:.3f} m, {len(result['cells'])} cells, {result['wall_time_s']:.0f} s",
+             "direction  weakest dv (m/s)  Froude  strongest dv (m/s)"]
+    for d, v in result["min_by_direction"].items():
+        lines.append(f"{float(d):9g}  {v:16.3f}  {result['min_froude_by_direction'][d]:6.3f}  "
+                     f"{result['max_by_direction'][d]:18.3f}")
+    lines.append("weakest by relative direction: " + ", ".join(
+        f"{k or '-'} {v:.3f}" for k, v in sorted(result["min_by_relative_direction"].items())))
+    return "\n".join(lines)
+
+
+def _map(args: argparse.Namespace) -> int:
+    from pushlab.analysis.push_map_io import load_map, write_map
+    from pushlab.analysis.push_map_run import push_map
+
+    try:
+        settings = _settings(args)
+        compare = load_map(args.compare) if args.compare else None  # checked before the long measurement
+        if args.workers is not None and args.workers < 1:
+            raise ValueError("--workers must be >= 1")
+        result = push_map(settings, args.workers, args.dask_scheduler)
+        paths = write_map(result, args.out, compare)
+    except (ValueError, OSError) as exc:
+        print(f"pushlab map: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(result) if args.json else format_map(result))
+    print("wrote " + ", ".join(str(p) for p in paths.values()), file=sys.stderr if args.json else sys.stdout)
+    return 0
