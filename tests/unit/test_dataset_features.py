@@ -8,8 +8,8 @@ import pytest
 
 from pushlab.analysis import features as F
 from pushlab.analysis.dataset import store
-from pushlab.analysis.dataset.conditions import draw_trials
-from pushlab.analysis.dataset.labels import region_label
+from pushlab.analysis.dataset.conditions import BALL_SPEED_SPAN, TrialSpace, draw_trials, level_of_speed
+from pushlab.analysis.dataset.labels import region_label, strategy_need
 from pushlab.analysis.dataset.schema import FLOAT_TICK_COLUMNS, row_to_jsonable, tick_columns_from_log
 
 T = 600
@@ -49,9 +49,9 @@ def synthetic_log(seed: int = 0, spike_at: int | None = None,
     }
 
 
-def synthetic_row(index: int = 0, **kw) -> dict:
+def synthetic_row(index: int = 0, gait_label: str = "normal", **kw) -> dict:
     row = tick_columns_from_log(synthetic_log(index, **kw))
-    row.update(trial=index, seed=1000 + index, kind="push", gait="normal", speed=0.3, steps=6, control_hz=200,
+    row.update(trial=index, seed=1000 + index, kind="push", gait=gait_label, speed=0.3, steps=6, control_hz=200,
                config="{}", push_level="low", region="single_support_safe", impulse=1.0, push_time=2.0,
                phase=0.5, direction=0.0, strategy="ankle", recovered=True, fallen=False, n_ticks=T)
     return row
@@ -121,6 +121,91 @@ def test_region_rule():
     assert region_label(t, reg, 0.0, fell=True) == "outside"
 
 
+def test_region_is_counted_after_the_features_window_and_outside_means_outside_the_polygon():
+    t = np.arange(30) * 0.05
+    reg = ["single_support_safe"] * 2 + ["cog_path"] * 28
+    # the first 0.1 s after detection (what the features see) does not count
+    assert region_label(t, ["single_support_safe"] * 4 + ["cog_path"] * 26, 0.0) == "cog_path"
+    assert region_label(t, ["single_support_safe"] * 4 + ["cog_path"] * 26, None) == "cog_path"
+    band = reg[:2] + ["outside"] * 16 + reg[18:]  # outside the shrunk polygon ...
+    inside = np.full(30, 0.004)  # ... but inside the sole itself: counts for no region
+    assert region_label(t, band, 0.0, margin=inside) == "cog_path"
+    assert region_label(t, band, 0.0, margin=-inside) == "outside"  # outside the polygon itself
+    assert region_label(t, band, 0.0, margin=np.full(30, np.nan)) == "outside"  # no ZMP: no contact
+    assert region_label(t, band, 0.0) == "outside"  # without margins: the per-tick region as it is
+
+
+def test_strategy_need():
+    assert strategy_need(True, "step") == "fall"
+    assert [strategy_need(False, s) for s in ("ankle", "hip", "step")] == ["ankle", "hip", "step"]
+    assert strategy_need(False, "none") == "ankle"  # the walking ankle control alone held it
+
+
+def _perturbed_after(row: dict, t_end: float, t_start: float | None = None, seed: int = 7) -> dict:
+    """``row`` with every sensed float column changed after ``t_end`` (and before ``t_start``),
+    the per-tick region and strategy (label sources) changed everywhere, and every label changed."""
+    rng = np.random.default_rng(seed)
+    out = dict(row)
+    t = np.asarray(row["t"])
+    mask = t > t_end + 1e-9
+    if t_start is not None:
+        mask |= t < t_start - 1e-9
+    for c in F.SENSED_FLOAT_COLUMNS:
+        if c == "t":
+            continue
+        a = np.array(row[c], dtype=float)
+        a[mask] += 5.0 * rng.standard_normal(int(mask.sum()))
+        out[c] = a
+    out["region_ticks"] = ["outside"] * len(t)
+    out["strategy_ticks"] = ["step"] * len(t)
+    out.update(push_level="high", region="outside", strategy="step", strategy_need="fall", impulse=99.0,
+               push_time=0.1, ball_speed=7.0, phase=1.0, direction=45.0, recovered=False, fallen=True)
+    return out
+
+
+@pytest.mark.parametrize("task", F.TASKS)
+def test_no_feature_reads_its_label_or_anything_past_its_window(task):
+    """Changing the labels, the label sources and every sensed value after the task's window
+    (for gait also before it) leaves the features as they were; changing one inside moves them."""
+    row = synthetic_row(spike_at=420, gait_label="crouch2") if task == "gait" else synthetic_row(spike_at=200)
+    start, end = F.feature_window(task, row)
+    assert end < row["t"][-1] - 0.2  # something lies past the window
+    if task in F.EARLY_TASKS:
+        assert end == pytest.approx(start + F.EARLY_S, abs=0.006)
+    before = F.episode_features(task, row)
+    after = F.episode_features(task, _perturbed_after(row, end, start if task == "gait" else None))
+    np.testing.assert_array_equal(before, after)
+    inside = dict(row)
+    k = int(np.searchsorted(row["t"], end)) - 1
+    inside["left_knee"] = np.array(row["left_knee"], dtype=float)
+    inside["left_knee"][k - 3 : k + 1] += 2.0  # the last ticks of the window: the test can fail
+    assert not np.array_equal(F.episode_features(task, inside), before)
+
+
+def test_gait_features_read_no_command_and_no_com_height():
+    row = synthetic_row()
+    x = F.episode_features("gait", row)
+    other = dict(row, gait="crouch4", speed=0.1, com_z=np.asarray(row["com_z"]) - 0.08)
+    np.testing.assert_array_equal(F.episode_features("gait", other), x)
+    assert not any(n.startswith(("gait_", "com_z")) or n == "speed" for n in F.GAIT_FEATURES)
+
+
+def test_gait_window_starts_anywhere_in_the_walk():
+    starts = {F.feature_window("gait", dict(synthetic_row(), seed=s))[0] for s in range(20)}
+    assert len(starts) > 10 and min(starts) >= 0.5 - 1e-9  # the walk starts at tick 100 (0.5 s)
+    for s in range(5):
+        a, b = F.feature_window("gait", dict(synthetic_row(), seed=s))
+        assert b - a == pytest.approx(F.GAIT_WINDOW_S, abs=0.01)
+
+
+def test_push_detection_is_causal():
+    row = synthetic_row(spike_at=300)
+    later = dict(row)
+    later["com_vel_x"] = np.array(row["com_vel_x"])
+    later["com_vel_x"][450:] += 2.0  # a far larger jump later (a fall) does not move the detected push
+    assert F.detect_push(F.parse_episode(later)) == F.detect_push(F.parse_episode(row)) == 300
+
+
 def test_ranking_prefers_the_separating_feature():
     rng = np.random.default_rng(0)
     y = np.repeat(["a", "b"], 20)
@@ -130,6 +215,27 @@ def test_ranking_prefers_the_separating_feature():
     for method in F.RANKINGS:
         s = F.rank_features(X, y, method)
         assert F.select_top(s, 1)[0] == 1 and s[2] == 0
+
+
+def test_contiguous_protocol_covers_the_span_in_abutting_bins():
+    space = TrialSpace.for_protocol("contiguous")
+    trials = draw_trials("push", 4, 200, space)
+    speeds = np.array([t.ball_speed for t in trials])
+    lo, hi = BALL_SPEED_SPAN
+    assert (lo, hi) == (1.5, 7.0) and speeds.min() >= lo and speeds.max() <= hi
+    assert np.histogram(speeds, bins=11, range=(lo, hi))[0].min() >= 8  # no gaps: every eleventh is hit
+    assert all(level_of_speed(t.ball_speed) == t.push_level for t in trials)
+    assert [level_of_speed(v) for v in (1.5, 2.87, 2.88, 4.3, 5.7, 7.0)] == [
+        "low", "low", "medium", "medium-high", "high", "high"]
+    phases = np.array([t.phase for t in trials])
+    assert phases.min() < 0.1 and phases.max() > 1.9 and phases.max() < 2.0  # a whole cycle: two steps
+    dirs = np.array([t.direction for t in trials])
+    assert np.abs(dirs).max() <= 45.0 and np.abs(dirs).max() > 40.0
+    assert all(t.sensors == "realistic" for t in trials)
+    gait = draw_trials("gait", 4, 50, space)
+    assert min(t.speed for t in gait) < 0.15 and max(t.speed for t in gait) > 0.4
+    paper = draw_trials("push", 4, 8)
+    assert all(t.ball_speed is None and t.jitter is not None for t in paper)
 
 
 def test_conditions_are_drawn_from_the_seed():
@@ -157,3 +263,26 @@ def test_store_roundtrip_resume_and_csv(tmp_path):
     assert n == 3 * T and len(lines) == n + 1
     assert lines[0].startswith("trial,t,left_hip_pitch,left_knee")
     assert lines[0].endswith("zone,gait,push_level,region")
+
+
+def test_damaged_and_foreign_trial_files(tmp_path):
+    for i in range(3):
+        store.write_row(tmp_path, synthetic_row(i))
+    trials = tmp_path / "trials"
+    assert [store.verify_trial(p) for p in store.trial_files(tmp_path)] == [None] * 3
+    good = (trials / "trial-000001.parquet").read_bytes()
+    (trials / "trial-000001.parquet").write_bytes(good[: len(good) // 2])  # truncated
+    assert "unreadable" in store.verify_trial(trials / "trial-000001.parquet")
+    (trials / "trial-000002.parquet").write_bytes((trials / "trial-000000.parquet").read_bytes())
+    assert store.verify_trial(trials / "trial-000002.parquet") == "holds trial 0"  # a copy under another name
+    (trials / "trial-abc.parquet").write_bytes(good)
+    (trials / "notes.txt").write_text("x")
+    assert store.foreign_files(tmp_path) == ["trials/notes.txt", "trials/trial-abc.parquet"]
+    assert store.done_trials(tmp_path) == {0, 1, 2}  # the stray files are not trials
+
+
+def test_an_old_manifest_name_is_still_read(tmp_path):
+    (tmp_path / store.LEGACY_MANIFEST).write_text('{"kind": "push", "seed": 3}')
+    assert store.read_manifest(tmp_path)["seed"] == 3
+    store.write_manifest(tmp_path, {"kind": "push", "seed": 3, "status": "complete"})
+    assert (tmp_path / store.MANIFEST).is_file() and store.read_manifest(tmp_path)["status"] == "complete"

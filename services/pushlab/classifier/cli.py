@@ -21,6 +21,9 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
     g.add_argument("--dask-scheduler", metavar="tcp://HOST:PORT", help="run on a dask.distributed cluster")
     g.add_argument("--sensors", choices=[str(s) for s in SensorProfile], default=SensorProfile.REALISTIC.value,
                    help="sensor profile of every episode: realistic (default) or ideal")
+    g.add_argument("--protocol", choices=("paper", "contiguous"), default="paper",
+                   help="paper: the four ball presets (default); contiguous: ball speeds over the whole span in "
+                   "four abutting bins, pushes anywhere in the gait cycle within +-45 deg (gait: varied speeds)")
     g.add_argument("--no-progress", action="store_true")
     g.add_argument("--json", action="store_true", help="print the manifest as one JSON object")
     g.set_defaults(func=_generate)
@@ -73,13 +76,15 @@ def _generate(args) -> int:
 
     m = generate(
         args.kind, args.out, args.trials, args.seed, args.workers, args.dask_scheduler,
-        space=TrialSpace(sensors=args.sensors), progress=False if args.no_progress else None,
+        space=TrialSpace.for_protocol(args.protocol, args.sensors), progress=False if args.no_progress else None,
     )
     if args.json:
         print(json.dumps(m))
     else:
-        print(f"{args.out}: {m['rows']} rows ({m['written']} written, {m['skipped']} skipped), "
-              f"{m['trials_per_s']} trials/s; labels {m['labels']}")
+        print(f"{args.out}: {m['protocol']} protocol, {m['rows']} rows ({m['written']} written, "
+              f"{m['skipped']} skipped), {m['trials_per_s']} trials/s; labels {m['labels']}")
+        if m["rerun"] or m["ignored_files"]:
+            print(f"  re-ran damaged trials {m['rerun']}; ignored files not of this dataset: {m['ignored_files']}")
     return 0
 
 

@@ -1,21 +1,30 @@
-"""Features of an episode for the paper's classifications (gait, push level, ZMP region).
+"""Features of an episode for the classifications (gait, push level, ZMP region, strategy need).
 
 Only what the robot senses and estimates is read: the per-tick arrays of a dataset row (encoder
 angles and velocities, the ZMP from the ankle force/torque sensors, the estimated COM, COM
 velocity and capture point, pelvis accelerometer and gyro: ``dataset.schema`` fills them from
-the log's sensor and estimate columns, never from ground truth) and, for the push and region
+the log's sensor and estimate columns, never from ground truth), the controller's own plan
+(``support_ticks``, read only up to the end of a window) and, for the push, region and strategy
 tasks, what it was commanded (``gait``, ``speed``). Labels and the true push parameters are never
-read; the push instant is detected from the estimated COM velocity. The per-tick ZMP region is
-the label's source (ground truth) and no feature reads it.
+read; the push instant is detected causally from the estimated COM velocity. The per-tick ZMP
+region and strategy are label sources (ground truth / the controller's outcome): no feature reads them.
 
-- gait: per classified joint (hip pitch, knee, ankle pitch, both legs) mean, range, std and peak
-  velocity over the walking part (first to last single-support tick), plus COM height.
-- push / region: the push tick ``t0`` is the largest one-tick forward gain of the estimated COM
-  velocity before any fall (pushes come from behind, as in the paper);
-  over ``[t0, t0 + POST_PUSH_S]`` per joint range, mean, peak deviation from the unpushed gait
-  (the same joint one gait cycle earlier), peak velocity and settling time; the impact's COM
-  velocity change, ZMP excursion from its reference, accelerometer and gyro peaks,
-  capture-point margin, COM velocity jump and drop; commanded gait and speed.
+- gait: a ``GAIT_WINDOW_S`` window starting anywhere in the walk (where: drawn from the row's
+  ``seed``), per classified joint (hip pitch, knee, ankle pitch, both legs) mean, range, std and
+  peak velocity, ZMP sway and vertical-accelerometer spread. The commanded gait is not read, nor
+  the estimated COM height (the commanded hip height read back: :func:`com_height` gives it to
+  the reference that measures what it alone does).
+- push (level): the push tick ``t0`` is the first tick whose one-tick forward gain of the estimated
+  COM velocity exceeds ``DETECT_ACCEL_MPS2`` (pushes come from behind, as in the paper); over
+  ``[t0, t0 + POST_PUSH_S]`` per joint range, mean, peak deviation from the unpushed gait (the same
+  joint one gait cycle earlier), peak velocity and settling time; the impact's COM velocity change,
+  ZMP excursion from its reference, accelerometer and gyro peaks, capture-point margin, COM
+  velocity jump and drop; commanded gait and speed.
+- region / strategy (predictive): nothing past ``t0 + EARLY_S``: joint angles at ``t0`` and their
+  peak deviation and velocity in the window, the impact, COM velocity change, accelerometer and
+  gyro peaks, capture point and ZMP against the reference at the window's end, the planned support
+  at ``t0`` and how long it has lasted; commanded gait and speed. Their labels
+  (``dataset.labels``) are counted from ``t0 + EARLY_S`` on: the features predict them.
 """
 
 from __future__ import annotations
@@ -30,13 +39,21 @@ from pushlab.config import GAIT_NAMES, GAITS
 from pushlab.robot import CLASSIFIED_JOINTS
 from pushlab.vocabulary import Support
 
-TASKS: tuple[str, ...] = ("gait", "push", "region")
+TASKS: tuple[str, ...] = ("gait", "push", "region", "strategy")
 #: The dataset column each task predicts.
-TASK_LABEL: dict[str, str] = {"gait": "gait", "push": "push_level", "region": "region"}
+TASK_LABEL: dict[str, str] = {"gait": "gait", "push": "push_level", "region": "region", "strategy": "strategy_need"}
+#: Tasks whose features end ``EARLY_S`` after the detected push (their labels come later).
+EARLY_TASKS: frozenset[str] = frozenset({"region", "strategy"})
 MIN_TICKS = 20
 POST_PUSH_S = 1.5
-#: The window after the push over which the region label is counted.
+#: The predictive tasks' features end this long after the detected push; their labels start there.
+EARLY_S = 0.1
+#: The region label counts the ZMP over ``[t0 + EARLY_S, t0 + REGION_WINDOW_S]``.
 REGION_WINDOW_S = 1.0
+GAIT_WINDOW_S = 2.0
+#: A push: the estimated COM velocity gains this much forward in one tick (m/s per s). An unpushed
+#: walk peaks near 2.4 (heel strikes; 0.012 m/s a tick at 200 Hz), the weakest ball at 45 deg near 7.
+DETECT_ACCEL_MPS2 = 4.0
 SETTLE_THRESHOLD_RAD = 0.05
 DETECT_AFTER_S = 0.5
 FALL_DROP_M = 0.02
@@ -169,11 +186,11 @@ def parse_episode(row: Mapping[str, Any], need_command: bool = False) -> Episode
 # ---------------------------------------------------------------- gait features
 GAIT_FEATURES: tuple[str, ...] = (
     *(f"{j}_{s}" for j in CLASSIFIED_JOINTS for s in ("mean", "range", "std", "peak_vel")),
-    "com_z_mean",
-    "com_z_range",
     "zmp_y_range",
     "accel_z_std",
 )
+#: The estimated COM height: the commanded hip height read back (alone it names the gait).
+COM_HEIGHT_FEATURE = "com_z_mean"
 
 
 def walking_window(ep: Episode) -> slice:
@@ -184,8 +201,35 @@ def walking_window(ep: Episode) -> slice:
     return slice(int(single[0]), int(single[-1]) + 1)
 
 
-def gait_features(ep: Episode) -> np.ndarray:
+def gait_window(ep: Episode, where: float = 0.0) -> slice:
+    """``GAIT_WINDOW_S`` of the walk starting ``where`` (0..1) of the way through the start times
+    it allows (the whole walk when it is shorter)."""
     w = walking_window(ep)
+    t0, t1 = ep.t[w.start], ep.t[w.stop - 1]
+    start = t0 + min(max(where, 0.0), 1.0) * max(0.0, t1 - t0 - GAIT_WINDOW_S)
+    a = int(np.searchsorted(ep.t, start))
+    b = int(np.searchsorted(ep.t, start + GAIT_WINDOW_S, side="right"))
+    return slice(a, max(min(b, w.stop), a + MIN_TICKS))
+
+
+def window_start_fraction(row: Mapping[str, Any]) -> float:
+    """Where the gait window of a row starts (0..1), drawn from its ``seed`` (0 without one)."""
+    seed = row.get("seed")
+    if seed is None or isinstance(seed, bool):
+        return 0.0
+    try:
+        return float(np.random.default_rng([abs(int(seed)), 17]).uniform())
+    except (TypeError, ValueError):
+        return 0.0
+
+
+def com_height(ep: Episode, where: float = 0.0) -> float:
+    """Mean estimated COM height over the gait window (``COM_HEIGHT_FEATURE``)."""
+    return float(ep.com[gait_window(ep, where), 2].mean())
+
+
+def gait_features(ep: Episode, where: float = 0.0) -> np.ndarray:
+    w = gait_window(ep, where)
     q, qd = ep.q[w], ep.qd[w]
     per_joint = np.stack(
         [q.mean(0), np.percentile(q, 95, 0) - np.percentile(q, 5, 0), q.std(0), np.abs(qd).max(0)], axis=1
@@ -193,8 +237,6 @@ def gait_features(ep: Episode) -> np.ndarray:
     zy = ep.zmp[w, 1]
     zy = zy[np.isfinite(zy)]
     extra = [
-        ep.com[w, 2].mean(),
-        np.ptp(ep.com[w, 2]),
         float(np.ptp(zy)) if len(zy) else 0.0,
         ep.accel[w, 2].std(),
     ]
@@ -234,15 +276,19 @@ def _delayed(a: np.ndarray, lag: int) -> np.ndarray:
 
 
 def detect_push(ep: Episode) -> int:
-    """Tick of the push: the largest one-tick forward gain of the sensed COM velocity (a ball
-    from behind changes it within a few ms; heel strikes slow it down), searched after
-    ``DETECT_AFTER_S`` and before the COM has sunk ``FALL_DROP_M`` below its early-walk height
-    (a fall's own velocity changes come later than the push that caused it)."""
+    """Tick of the push, causally: just before the first tick, ``DETECT_AFTER_S`` into the episode,
+    whose one-tick forward gain of the sensed COM velocity exceeds ``DETECT_ACCEL_MPS2`` (a ball
+    from behind changes it within a few ms; heel strikes slow it down). Without such a tick, the
+    largest gain before the COM has sunk ``FALL_DROP_M`` below its early-walk height."""
     n = len(ep.t)
     gain = np.zeros(n)
     gain[1:] = np.diff(ep.com_vel[:, 0])
-    idx = np.arange(n)
+    dt = float(np.median(np.diff(ep.t)))
     ok = ep.t >= ep.t[0] + DETECT_AFTER_S
+    over = np.flatnonzero(ok & (gain > DETECT_ACCEL_MPS2 * dt))
+    if len(over):
+        return max(0, int(over[0]) - 1)
+    idx = np.arange(n)
     early = ok & (ep.t < ep.t[0] + 2.0)
     z_ref = float(np.median(ep.com[early, 2] if early.any() else ep.com[:, 2]))
     sunk = np.flatnonzero(ok & (ep.com[:, 2] < z_ref - FALL_DROP_M))
@@ -296,6 +342,62 @@ def push_features(ep: Episode) -> np.ndarray:
     return np.concatenate([per_joint, extra])
 
 
+# ---------------------------------------------------------------- early (predictive) features
+_SUPPORTS = tuple(str(s) for s in Support)
+EARLY_FEATURES: tuple[str, ...] = (
+    *(f"{j}_at_push" for j in CLASSIFIED_JOINTS),
+    *(f"{j}_{s}" for j in CLASSIFIED_JOINTS for s in ("early_dev", "early_vel")),
+    "impact_dv",
+    "early_dvx",
+    "early_dvy",
+    "accel_peak",
+    "gyro_peak",
+    "cp_ref_x",
+    "cp_ref_y",
+    "zmp_ref_err_x",
+    "zmp_ref_err_y",
+    *(f"support_{s}" for s in _SUPPORTS),
+    "support_elapsed_s",
+    "speed",
+    *(f"gait_{g}" for g in GAIT_NAMES),
+)
+
+
+def early_end(ep: Episode, k0: int) -> int:
+    """The last tick the predictive features may read: ``EARLY_S`` after the push tick ``k0``."""
+    return int(np.searchsorted(ep.t, ep.t[k0] + EARLY_S + 1e-9, side="right")) - 1
+
+
+def early_features(ep: Episode) -> np.ndarray:
+    """What the robot knows ``EARLY_S`` after the push (no tick after ``early_end`` is read)."""
+    k0 = detect_push(ep)
+    ke = early_end(ep, k0)
+    lag = _lag(ep)
+    w = slice(k0, ke + 1)
+    dev = np.abs(ep.q[w] - _delayed(ep.q[: ke + 1], lag)[w])
+    kb, ka = max(0, k0 - 1), min(ke, k0 + IMPACT_TICKS)
+    dv = ep.com_vel[ke, :2] - ep.com_vel[kb, :2]
+    cp = ep.cp[ke] - ep.zmp_ref[ke]
+    zerr = np.nan_to_num(ep.zmp[ke] - ep.zmp_ref[ke], nan=0.0)
+    sup = ep.support[: k0 + 1]
+    changed = np.flatnonzero(sup != sup[-1])
+    since = ep.t[k0] - ep.t[changed[-1] + 1] if len(changed) else ep.t[k0] - ep.t[0]
+    extra = [
+        float(np.linalg.norm(ep.com_vel[ka, :2] - ep.com_vel[kb, :2])),
+        float(dv[0]),
+        float(dv[1]),
+        float(np.linalg.norm(ep.accel[w, :2], axis=1).max()),
+        float(np.linalg.norm(ep.gyro[w], axis=1).max()),
+        *np.nan_to_num(cp, nan=0.0).tolist(),
+        *zerr.tolist(),
+        *(1.0 if sup[-1] == s else 0.0 for s in _SUPPORTS),
+        float(since),
+        float(ep.speed or 0.0),
+        *(1.0 if ep.gait == g else 0.0 for g in GAIT_NAMES),
+    ]
+    return np.concatenate([ep.q[k0], dev.max(0), np.abs(ep.qd[w]).max(0), extra])
+
+
 # ---------------------------------------------------------------- raw trajectories (the paper)
 def raw_trajectory(ep: Episode, points: int = RAW_POINTS) -> np.ndarray:
     """The six classified joint angles over the whole episode, resampled to ``points`` each."""
@@ -306,7 +408,9 @@ def raw_trajectory(ep: Episode, points: int = RAW_POINTS) -> np.ndarray:
 # ---------------------------------------------------------------- tasks
 def feature_names(task: str) -> tuple[str, ...]:
     check_task(task)
-    return GAIT_FEATURES if task == "gait" else PUSH_FEATURES
+    if task == "gait":
+        return GAIT_FEATURES
+    return EARLY_FEATURES if task in EARLY_TASKS else PUSH_FEATURES
 
 
 def check_task(task: str) -> str:
@@ -319,7 +423,29 @@ def episode_features(task: str, row: Mapping[str, Any]) -> np.ndarray:
     """The full feature vector (``feature_names(task)`` order) of one row."""
     check_task(task)
     ep = parse_episode(row, need_command=task != "gait")
-    return gait_features(ep) if task == "gait" else push_features(ep)
+    if task == "gait":
+        return gait_features(ep, window_start_fraction(row))
+    return early_features(ep) if task in EARLY_TASKS else push_features(ep)
+
+
+def feature_window(task: str, row: Mapping[str, Any]) -> tuple[float, float]:
+    """The times ``[start, end]`` the task's features of a row are computed over (the push tasks
+    also compare with one gait cycle before ``start``); nothing after ``end`` is read."""
+    check_task(task)
+    ep = parse_episode(row, need_command=task != "gait")
+    if task == "gait":
+        w = gait_window(ep, window_start_fraction(row))
+        return float(ep.t[w.start]), float(ep.t[w.stop - 1])
+    k0 = detect_push(ep)
+    if task in EARLY_TASKS:
+        return float(ep.t[k0]), float(ep.t[early_end(ep, k0)])
+    k1 = min(len(ep.t), k0 + max(2, int(round(POST_PUSH_S / float(np.median(np.diff(ep.t)))))))
+    return float(ep.t[k0]), float(ep.t[k1 - 1])
+
+
+def com_height_matrix(rows: Sequence[Mapping[str, Any]]) -> np.ndarray:
+    """``COM_HEIGHT_FEATURE`` of each row (a one-column matrix), over the same window as the gait features."""
+    return np.asarray([[com_height(parse_episode(r), window_start_fraction(r))] for r in rows])
 
 
 def feature_matrix(task: str, rows: Sequence[Mapping[str, Any]]) -> np.ndarray:

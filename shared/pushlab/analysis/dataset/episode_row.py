@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from pushlab.analysis.dataset.conditions import Trial
-from pushlab.analysis.dataset.labels import region_label
+from pushlab.analysis.dataset.labels import region_label, strategy_need
 from pushlab.analysis.dataset.schema import config_json, tick_columns_from_log
 from pushlab.config import GAITS, PUSH_LEVELS
 from pushlab.episode.config import EpisodeConfig
@@ -20,7 +20,7 @@ NO_LABEL: str = StrategySet.NONE.value
 
 
 def push_time(trial: Trial) -> float:
-    """Sim time of the push: ``phase`` of the way through step ``push_step`` of the plan."""
+    """Sim time of the push: ``phase`` steps after the start of step ``push_step`` of the plan."""
     from pushlab.control.footsteps import FIRST_SHIFT_S, SETTLE_S
 
     period = GAITS[trial.gait].step_period
@@ -37,9 +37,15 @@ def episode_config(trial: Trial) -> EpisodeConfig:
 
 def _push_spec(trial: Trial) -> PushSpec:
     """The ball push of a trial: its speed ``jitter`` of the way through the level's range."""
+    return PushSpec(trial.push_level, push_time(trial), trial.direction, speed_mps=ball_speed(trial))
+
+
+def ball_speed(trial: Trial) -> float:
+    """The ball's speed: the trial's own (contiguous protocol), else ``jitter`` through its level's range."""
+    if trial.ball_speed is not None:
+        return float(trial.ball_speed)
     lvl = PUSH_LEVELS[trial.push_level]
-    ball_speed = lvl.speed_min + trial.jitter * (lvl.speed_max - lvl.speed_min)
-    return PushSpec(trial.push_level, push_time(trial), trial.direction, speed_mps=round(ball_speed, 4))
+    return round(lvl.speed_min + trial.jitter * (lvl.speed_max - lvl.speed_min), 4)
 
 
 def run_trial(trial: Trial) -> dict[str, Any]:
@@ -56,6 +62,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     t_push = p.get("time_s", p.get("t")) if p else None
     strategies = Counter(s for s in row["strategy_ticks"] if s in RECOVERY_STRATEGIES)
     fallen = bool(summary.get("fell", summary.get("fallen", False)))
+    strongest = _dominant(strategies)
     row.update(
         trial=trial.index,
         seed=trial.seed,
@@ -66,17 +73,29 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         control_hz=int(cfg.control_hz),
         config=config_json(cfg.to_dict()),
         push_level=trial.push_level or NO_LABEL,
-        region=region_label(row["t"], row["region_ticks"], t_push, fallen) if trial.kind == "push" else NO_LABEL,
+        region=_region(row, log, fallen) if trial.kind == "push" else NO_LABEL,
         impulse=_num(p.get("impulse_ns", p.get("impulse"))),
         push_time=_num(t_push),
         phase=trial.phase,
         direction=trial.direction,
-        strategy=_dominant(strategies) if trial.kind == "push" else NO_LABEL,
+        strategy=strongest if trial.kind == "push" else NO_LABEL,
+        strategy_need=strategy_need(fallen, strongest) if trial.kind == "push" else NO_LABEL,
+        ball_speed=ball_speed(trial) if trial.kind == "push" else None,
         recovered=(not fallen) if trial.kind == "push" else None,
         fallen=fallen,
         n_ticks=int(len(row["t"])),
     )
     return row
+
+
+def _region(row: dict[str, Any], log: dict[str, np.ndarray], fallen: bool) -> str:
+    """The region label counted after the push the robot detects (``labels.region_label``)."""
+    from pushlab.analysis.features import detect_push, parse_episode
+
+    ep = parse_episode(row)
+    t_detect = float(ep.t[detect_push(ep)])
+    margin = np.asarray(log["margin"], dtype=float)[: len(row["t"])]
+    return region_label(row["t"], row["region_ticks"], t_detect, fallen, margin)
 
 
 def _dominant(c: Counter) -> str:

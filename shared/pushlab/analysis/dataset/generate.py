@@ -1,14 +1,23 @@
 """Run the trials of a dataset: in-process, on a local process pool, or on a dask cluster.
 
 Workers only run episodes and return rows; the parent writes every file, so the output is the
-same whichever runner produced it.
+same whichever runner produced it. The manifest says ``running`` while it runs, then
+``complete`` or ``failed`` (with the error; SIGTERM and SIGINT included).
+
+Local workers die with the parent: an interrupted or failed run terminates them, and each
+worker watches its parent (``PR_SET_PDEATHSIG`` on Linux, and a thread that polls the parent
+pid everywhere; ``dataset.worker``), so a SIGKILLed ``dataset generate`` leaves no episode running.
 """
 
 from __future__ import annotations
 
+import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -16,6 +25,7 @@ from typing import Any
 from pushlab.analysis.dataset import store
 from pushlab.analysis.dataset.conditions import KINDS, Trial, TrialSpace, draw_trials
 from pushlab.analysis.dataset.episode_row import run_trial
+from pushlab.analysis.dataset.worker import die_with_parent
 
 
 def run_trial_dict(trial: dict[str, Any]) -> dict[str, Any]:
@@ -23,15 +33,73 @@ def run_trial_dict(trial: dict[str, Any]) -> dict[str, Any]:
     return run_trial(Trial.from_dict(trial))
 
 
+#: How long a terminated worker gets before it is killed (s).
+TERMINATE_GRACE_S = 2.0
+
+
+class Interrupted(SystemExit):
+    """SIGTERM during a run: exits with 128 + the signal number, like the default action."""
+
+    def __init__(self, signum: int):
+        super().__init__(128 + signum)
+        self.signum = signum
+
+    def __str__(self) -> str:
+        return f"interrupted by {signal.Signals(self.signum).name}"
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's workers now (running episodes are lost) and let the pool go."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    deadline = time.monotonic() + TERMINATE_GRACE_S
+    for p in procs:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+            p.join(1.0)
+
+
 def _local(trials: list[dict], workers: int) -> Iterator[dict]:
     if workers <= 1:
         for t in trials:
             yield run_trial_dict(t)
         return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=get_context("spawn"), initializer=die_with_parent, initargs=(os.getpid(),)
+    )
+    finished = False
+    try:
         futures = [pool.submit(run_trial_dict, t) for t in trials]
         for f in as_completed(futures):
             yield f.result()
+        finished = True
+    finally:
+        if finished:
+            pool.shutdown(wait=True)
+        else:  # an error, an interrupt, or the consumer gave up: no worker outlives the run
+            _stop_pool(pool)
+
+
+@contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """Within the block SIGTERM raises :class:`Interrupted` (main thread only; SIGINT already
+    raises KeyboardInterrupt), so the run can stop its workers and mark its manifest."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Interrupted(signum)
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def _dask(trials: list[dict], address: str) -> Iterator[dict]:
@@ -63,6 +131,7 @@ def generate(
     space = space or TrialSpace()
     _refuse_mixing(out, old, kind, seed, space)
     planned = draw_trials(kind, seed, trials, space)
+    bad = _check_existing(out)
     done = store.done_trials(out)
     todo = [t.to_dict() for t in planned if t.index not in done]
     manifest: dict[str, Any] = {
@@ -70,8 +139,11 @@ def generate(
         "seed": seed,
         "trials": max(trials, int((old or {}).get("trials", 0))),
         "space": _space_dict(space),
+        "protocol": space.protocol,
         "status": "running",
         "core_sha256": core_fingerprint(),
+        "rerun": bad,  # trial files found damaged on resume, run again
+        "ignored_files": store.foreign_files(out),
     }
     if old is not None and (
         old.get("core_sha256_mixed") or old.get("core_sha256") not in (None, manifest["core_sha256"])
@@ -79,11 +151,21 @@ def generate(
         manifest["core_sha256_mixed"] = True  # resumed with other code: rows differ in origin
     store.write_manifest(out, manifest)
     t0 = time.perf_counter()
+    written = 0
     rows = _dask(todo, dask_scheduler) if dask_scheduler else _local(todo, workers)
-    for row in _progress(rows, len(todo), kind, progress):
-        store.write_row(out, row)
-        if on_row is not None:
-            on_row(row)
+    try:
+        with _sigterm_raises():
+            for row in _progress(rows, len(todo), kind, progress):
+                store.write_row(out, row)
+                written += 1
+                if on_row is not None:
+                    on_row(row)
+            rows.close()
+    except BaseException as exc:
+        rows.close()  # stops the workers
+        manifest.update(status="failed", error=str(exc) or type(exc).__name__, written=written)
+        store.write_manifest(out, manifest)
+        raise
     elapsed = time.perf_counter() - t0
     rows_all = store.read_scalars(out)
     manifest.update(
@@ -94,11 +176,24 @@ def generate(
         elapsed_s=round(elapsed, 3),
         trials_per_s=round(len(todo) / elapsed, 3) if todo and elapsed > 0 else None,
         dataset_hash=store.dataset_hash(out),
-        labels={c: store.label_counts(rows_all, c) for c in ("gait", "push_level", "region")},
+        labels={c: store.label_counts(rows_all, c) for c in ("gait", "push_level", "region", "strategy_need")},
         runner=f"dask:{dask_scheduler}" if dask_scheduler else f"local:{max(workers, 1)}",
     )
     store.write_manifest(out, manifest)
     return manifest
+
+
+def _check_existing(out: Path) -> list[int]:
+    """Read every trial file through; delete the damaged ones (and stale temporary files of an
+    interrupted write) so they run again. Returns the damaged trials' indices."""
+    bad = []
+    for p in store.trial_files(out):
+        if store.verify_trial(p) is not None:
+            bad.append(int(store.TRIAL_FILE.fullmatch(p.name).group(1)))
+            p.unlink()
+    for p in (Path(out) / store.TRIALS_DIR).glob(".trial-*.parquet.*.tmp"):
+        p.unlink(missing_ok=True)
+    return bad
 
 
 def _refuse_mixing(out: Path, old: dict | None, kind: str, seed: int, space: TrialSpace) -> None:
@@ -110,6 +205,9 @@ def _refuse_mixing(out: Path, old: dict | None, kind: str, seed: int, space: Tri
             f"{out} holds a {old.get('kind')!r} dataset of seed {old.get('seed')}; "
             f"refusing to mix in kind {kind!r} seed {seed}"
         )
+    old_protocol = (old.get("space") or {}).get("protocol", "paper")
+    if old_protocol != space.protocol:
+        raise ValueError(f"{out} holds the {old_protocol!r} protocol; refusing to mix in {space.protocol!r}")
     old_sensors = (old.get("space") or {}).get("sensors", space.sensors)
     if old_sensors != space.sensors:
         raise ValueError(f"{out} holds episodes of {old_sensors!r} sensors; refusing to mix in {str(space.sensors)!r}")

@@ -59,6 +59,8 @@ LABEL_COLUMNS: tuple[str, ...] = (
     "phase",
     "direction",
     "strategy",
+    "strategy_need",
+    "ball_speed",
     "recovered",
     "fallen",
 )

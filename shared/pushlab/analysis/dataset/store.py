@@ -1,7 +1,10 @@
 """Dataset files: one Parquet file per trial under ``DIR/trials/``, a manifest, CSV export.
 
 Every file is written to a temporary name in the same folder and moved into place with
-``os.replace``, so a killed sweep leaves only whole files and resuming skips them.
+``os.replace``, so a killed sweep leaves only whole files; resuming still reads every trial file
+through (:func:`verify_trial`) and runs a damaged one again. Only ``trial-NNNNNN.parquet`` files
+are the dataset's own: anything else in ``trials/`` is ignored by every reader here and reported
+(:func:`foreign_files`).
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import csv
 import hashlib
 import json
 import os
+import re
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -32,6 +36,8 @@ from pushlab.robot import CLASSIFIED_JOINTS
 MANIFEST = "_manifest.json"
 LEGACY_MANIFEST = "manifest.json"
 TRIALS_DIR = "trials"
+#: The name of a trial file (six-digit trial index).
+TRIAL_FILE = re.compile(r"trial-(\d{6})\.parquet")
 
 _SCALARS: dict[str, pa.DataType] = {
     "trial": pa.int64(),
@@ -49,6 +55,8 @@ _SCALARS: dict[str, pa.DataType] = {
     "phase": pa.float64(),
     "direction": pa.float64(),
     "strategy": pa.string(),
+    "strategy_need": pa.string(),  # null in datasets written before it
+    "ball_speed": pa.float64(),
     "recovered": pa.bool_(),
     "fallen": pa.bool_(),
     "n_ticks": pa.int64(),
@@ -101,10 +109,40 @@ def _arrow_ready(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def done_trials(root: Path) -> set[int]:
+    """Indices of the trial files present (not checked: see :func:`verify_trial`)."""
+    return {int(TRIAL_FILE.fullmatch(p.name).group(1)) for p in trial_files(root)}
+
+
+def verify_trial(path: Path) -> str | None:
+    """Why the trial file at ``path`` is not a whole row of this dataset (``None`` when it is):
+    it is read through (every column, every page), and its trial index, tick counts and name agree."""
+    m = TRIAL_FILE.fullmatch(Path(path).name)
+    if m is None:
+        return "not a trial file name"
+    try:
+        table = pq.read_table(path, schema=ROW_SCHEMA)
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        return f"unreadable: {exc}"
+    if table.num_rows != 1:
+        return f"{table.num_rows} rows, not 1"
+    row = table.to_pylist()[0]
+    if row["trial"] != int(m.group(1)):
+        return f"holds trial {row['trial']}"
+    n = row["n_ticks"]
+    if n is None or any(row[k] is None or len(row[k]) != n for k in (*FLOAT_TICK_COLUMNS, *STR_TICK_COLUMNS)):
+        return "tick columns missing or of unequal length"
+    return None
+
+
+def foreign_files(root: Path) -> list[str]:
+    """Files under ``trials/`` that are not this dataset's own (names relative to ``root``)."""
     d = Path(root) / TRIALS_DIR
     if not d.is_dir():
-        return set()
-    return {int(p.stem.split("-")[1]) for p in d.glob("trial-*.parquet")}
+        return []
+    return sorted(
+        str(p.relative_to(root)) for p in d.iterdir()
+        if not (p.is_file() and TRIAL_FILE.fullmatch(p.name)) and not p.name.startswith(".")
+    )
 
 
 def read_manifest(root: Path) -> dict[str, Any] | None:
@@ -120,7 +158,8 @@ def write_manifest(root: Path, manifest: dict[str, Any]) -> None:
 
 
 def trial_files(root: Path) -> list[Path]:
-    return sorted((Path(root) / TRIALS_DIR).glob("trial-*.parquet"))
+    """The dataset's own trial files, in trial order (other files are ignored)."""
+    return sorted(p for p in (Path(root) / TRIALS_DIR).glob("trial-*.parquet") if TRIAL_FILE.fullmatch(p.name))
 
 
 def dataset_hash(root: Path) -> str:
@@ -209,8 +248,10 @@ __all__ = [
     "dataset_hash",
     "done_trials",
     "export_csv",
+    "foreign_files",
     "read_manifest",
     "read_rows",
+    "verify_trial",
     "write_manifest",
     "write_row",
 ]
