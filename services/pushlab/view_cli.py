@@ -42,8 +42,18 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p.set_defaults(func=_view)
 
 
-def rerun_executable() -> str:
-    """The ``rerun`` beside this Python (the viewer of the installed rerun-sdk), else the one on PATH."""
+def rerun_executable(binary: bool = False) -> str:
+    """The ``rerun`` beside this Python (the viewer of the installed rerun-sdk), else the one on PATH;
+    with ``binary``, the viewer binary itself when the installed ``rerun_cli`` ships one (not its wrapper)."""
+    if binary:
+        try:
+            import rerun_cli
+
+            exe = Path(rerun_cli.__file__).with_name("rerun")
+            if exe.is_file() and os.access(exe, os.X_OK):
+                return str(exe)
+        except ImportError:
+            pass
     beside = Path(sys.executable).with_name("rerun")
     if beside.is_file():
         return str(beside)
@@ -132,13 +142,22 @@ def _group_alive(pgid: int) -> bool:
     return True
 
 
+def _die_with_parent() -> None:
+    """In the child before exec (Linux): SIGTERM when the process that started it dies, even by SIGKILL."""
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
 def _raise_interrupt(signum, frame) -> None:  # noqa: ARG001
     raise KeyboardInterrupt
 
 
 def serve_web(argv: list[str], web_port: int, grpc_port: int) -> int:
     """Run ``argv`` (a ``web_command``) in its own process group, print the URL, serve until stopped."""
-    proc = subprocess.Popen(argv, start_new_session=True, stdin=subprocess.DEVNULL)
+    proc = subprocess.Popen(argv, start_new_session=True, stdin=subprocess.DEVNULL,
+                            preexec_fn=_die_with_parent if sys.platform == "linux" else None)
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         wait_listening(proc, [grpc_port, web_port])
@@ -155,7 +174,7 @@ def serve_web(argv: list[str], web_port: int, grpc_port: int) -> int:
 def _view(args: argparse.Namespace) -> int:
     try:
         files = recordings(args.path)
-        rerun = rerun_executable()
+        rerun = rerun_executable(binary=args.web)
     except (ValueError, FileNotFoundError) as exc:
         print(f"pushlab view: {exc}", file=sys.stderr)
         return 2

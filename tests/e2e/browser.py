@@ -55,17 +55,28 @@ class LoopbackGate:
     left: list[str] = field(default_factory=list)
     console_errors: list[str] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
+    answered: list[str] = field(default_factory=list)
+    answers: dict[str, tuple[str, str]] = field(default_factory=dict)  # host -> (content type, body)
 
     @staticmethod
     def is_loopback(url: str) -> bool:
         parts = urlsplit(url)
         return parts.scheme in _LOCAL_SCHEMES or parts.hostname in (LOOPBACK, LAB_HOST)
 
+    def answer(self, host: str, content_type: str, body: str = "") -> None:
+        """Fulfil every request to ``host`` here, in the browser, with ``body`` (nothing is sent)."""
+        self.answers[host] = (content_type, body)
+
     def route(self, route) -> None:
-        if self.is_loopback(route.request.url):
+        url = route.request.url
+        if self.is_loopback(url):
             route.continue_()
+        elif (answer := self.answers.get(urlsplit(url).hostname or "")) is not None:
+            self.answered.append(url)
+            route.fulfill(status=200, content_type=answer[0], body=answer[1],
+                          headers={"Access-Control-Allow-Origin": "*"})
         else:
-            self.left.append(route.request.url)
+            self.left.append(url)
             route.abort("blockedbyclient")
 
     def on_websocket(self, ws) -> None:

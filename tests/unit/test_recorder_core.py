@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pushlab.robot import JOINT_NAMES
@@ -19,7 +20,7 @@ from pushlab.recorder.core import RecorderCore  # noqa: E402
 from pushlab.recorder.model import shipped  # noqa: E402
 from pushlab.recorder.predictions import encode_prediction, prediction_key  # noqa: E402
 from pushlab.recorder.readback import column, entity_rows, timelines  # noqa: E402
-from pushlab.recorder.recording import polygon_changed  # noqa: E402
+from pushlab.recorder.recording import PARKED_SCALE, polygon_changed  # noqa: E402
 from pushlab.recorder.replay import episode_events  # noqa: E402
 
 R = "walker"
@@ -204,6 +205,7 @@ def test_only_the_sims_status_changes_are_logged(tmp_path, events):
 def test_parked_ball_is_hidden_and_shown_in_flight(tmp_path, events):
     core = _record(tmp_path, events, flush_rows=64)
     scales = column(core.closed[0].path, L.ball(R), "Transform3D:scale")
-    flat = {tuple(s[0]) for s in scales}
-    assert flat == {(0.0, 0.0, 0.0), (1.0, 1.0, 1.0)}  # parked under the floor, then flying
+    flat = {tuple(float(v) for v in s[0]) for s in scales}
+    tiny = float(np.float32(PARKED_SCALE))
+    assert flat == {(tiny, tiny, tiny), (1.0, 1.0, 1.0)}  # parked under the floor (hidden), then flying
     assert len(scales) == _count(events, keys.BODIES)

@@ -38,6 +38,9 @@ NAN2 = (math.nan, math.nan)
 ARROW_M_PER_NS = 0.04  # push arrow length per N s of impulse
 ARROW_ABOVE_TRUNK_M = 0.25
 PARKED_BELOW_Z = -1.0  # the sim parks the ball under the floor between pushes
+#: The parked ball's scale: too small to see, but not zero (the viewer rejects a singular transform
+#: with "invalid transform for component `Transform3D:scale`").
+PARKED_SCALE = 1e-6
 SIM_ROLE = "sim"
 __all__ = ["EpisodeRecording", "polygon_changed"]
 
@@ -148,7 +151,7 @@ class EpisodeRecording:
             w, x, y, z = pose.quat
             pos, scale = pose.pos, 1.0
             if name == BALL_BODY and pos[2] < PARKED_BELOW_Z and self._trunk is not None:
-                pos, scale = self._trunk, 0.0  # parked under the floor: hidden, out of the view's bounds
+                pos, scale = self._trunk, PARKED_SCALE  # parked under the floor: hidden, out of the view's bounds
             buf.add(m.seq, m.t, pos=pos, quat=(x, y, z, w), scale=scale)
         self.rows["bodies"] += 1
         self._pending += 1
