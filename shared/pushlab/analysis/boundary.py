@@ -10,6 +10,8 @@ sole taken from an unpushed run).
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -19,7 +21,7 @@ import numpy as np
 from pushlab import robot
 from pushlab.config import DEFAULT_GAIT, GAITS, PUSH_LEVEL_NAMES
 from pushlab.control.recovery.capturability import bounds
-from pushlab.episode.runner import EarlyStop, EpisodeConfig, run_episode
+from pushlab.episode.runner import EarlyStop, Episode, EpisodeConfig, EpisodeResult, run_episode
 from pushlab.vocabulary import PushMode, SensorProfile, Strategy, StrategySet, Support
 from pushlab.world.pushes import PushSpec
 
@@ -65,10 +67,54 @@ def probe_config(probe: Probe, impulse: float) -> EpisodeConfig:
     )
 
 
+class WalkFork:
+    """A probe's walk up to just before its push, simulated once and copied for every trial.
+
+    Everything before the push is the same in each trial of a search (same seed, same plan), so a
+    trial copies this episode (``copy.deepcopy``: plant, controller, sensors' noise, log) and sets
+    the push's impulse on the copy's pending push: the same trajectory, bit for bit, as a fresh
+    episode of ``probe_config(probe, impulse)`` (tests/integration/test_push_map.py).
+    """
+
+    LEAD_S = 0.1  # the copy is taken this long before the push starts
+
+    def __init__(self, probe: Probe):
+        self.probe = probe
+        self.base = Episode(probe_config(probe, 1.0))  # the impulse is set per trial, before the push starts
+        while self.base.world.t < probe.time_s - self.LEAD_S and self.base.tick():
+            pass
+
+    def episode(self, impulse: float) -> Episode:
+        """A copy of the walk, its push set to ``impulse`` (N s)."""
+        p = self.probe
+        spec = PushSpec(PushMode.IMPULSE, p.time_s, p.angle_deg, impulse_ns=impulse).validate()
+        logger = self.base.plant.logger
+        digest, logger._hash = logger._hash, None  # a hashlib object does not deep-copy; it copies
+        try:
+            ep = copy.deepcopy(self.base)
+        finally:
+            logger._hash = digest
+        ep.plant.logger._hash = digest.copy()
+        if len(ep.world.pending) != 1:
+            raise RuntimeError("the walk was copied after its push started")
+        ep.world.pending[0] = spec
+        ep.cfg.pushes[0] = spec  # the one config of the copy (episode, plant and log share it)
+        return ep
+
+    def run(self, impulse: float) -> EpisodeResult:
+        stop = None if self.probe.stop_steps is None else EarlyStop(self.probe.stop_steps)
+        return self.episode(impulse).run(stop)
+
+
+@functools.lru_cache(maxsize=2)
+def walk_fork(probe: Probe) -> WalkFork:
+    """The fork of ``probe`` (a search's trials run one after another in one process)."""
+    return WalkFork(probe)
+
+
 def trial(probe: Probe, impulse: float) -> tuple[bool, float]:
     """(recovered, the COM velocity change the push caused along its direction, measured)."""
-    stop = None if probe.stop_steps is None else EarlyStop(probe.stop_steps)
-    push = run_episode(probe_config(probe, impulse), stop=stop).summary()["pushes"][0]
+    push = walk_fork(probe).run(impulse).summary()["pushes"][0]
     return bool(push["recovered"]), float(push["delta_v_mps"])
 
 

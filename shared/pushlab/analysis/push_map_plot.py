@@ -32,7 +32,7 @@ def _per_direction(result: dict, key: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _describe(result: dict) -> str:
-    return f"{result['gait']} gait, {result['sensors']} sensors, {result['strategies']}"
+    return f"{result['gait']} gait, {result['sensors']} sensors, strategies {result['strategies']}"
 
 
 def _polar(ax: Axes, result: dict, compare: dict | None) -> None:
@@ -47,15 +47,16 @@ def _polar(ax: Axes, result: dict, compare: dict | None) -> None:
         theta, r = _per_direction({"a": {d: v[name] for d, v in analytic.items()}}, "a")
         ax.plot(theta, r, color=STEP_COLORS[3], linestyle=style, linewidth=1.2, label=f"{text}, weakest phase")
     if compare is not None:
-        for key, style in (("min_by_direction", "-"), ("max_by_direction", "--")):
+        for key, style, text in (("min_by_direction", "-", "weakest"), ("max_by_direction", "--", "strongest")):
             theta, r = _per_direction(compare, key)
             ax.plot(theta, r, color="0.45", linestyle=style, linewidth=1.1, marker=".",
-                    label=f"compare: {compare['gait']}, {compare['sensors']} ({key[:3]})")
+                    label=f"compare: {text} ({compare['gait']}, {compare['sensors']}, {compare['strategies']})")
     ax.set_thetagrids(range(0, 360, 45), [_WORLD_WORDS.get(d if d <= 180 else d - 360, "") for d in range(0, 360, 45)],
                       fontsize=6.5)
-    ax.tick_params(axis="y", labelsize=6.5)
-    ax.set_title("largest recovered COM \u0394v (m/s)", fontsize=8.5)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), fontsize=6.2, ncol=2, frameon=False)
+    ax.set_rlabel_position(157.5)
+    ax.tick_params(axis="y", labelsize=5.5)
+    ax.set_title("largest recovered COM \u0394v (m/s) per direction", fontsize=7.5)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=5.8, ncol=1, frameon=False)
 
 
 def _ragged(cell: dict) -> bool:
@@ -82,7 +83,8 @@ def _heatmap(fig, ax: Axes, result: dict) -> None:
                                       f"{first[t]['phase_fraction']:.2f}" for t in times], fontsize=5.8)
     ax.set_yticks(range(len(dirs)), [f"{d:g}\u00b0 {_WORLD_WORDS.get(int(d), '')}" for d in dirs], fontsize=6.5)
     ax.set_xlabel("push time: support (L/R stance, DS double) and fraction of it", fontsize=7)
-    ax.set_title("direction x phase (* ragged edge: a smaller push fell or a larger one recovered)", fontsize=7.5)
+    ax.set_title("largest recovered COM \u0394v (m/s), direction x phase\n"
+                 "* ragged edge: a smaller push fell or a larger one was recovered", fontsize=7)
     bar = fig.colorbar(im, ax=ax, shrink=0.9)
     bar.set_label("COM \u0394v (m/s)", fontsize=7)
     bar.ax.tick_params(labelsize=6)
@@ -90,12 +92,12 @@ def _heatmap(fig, ax: Axes, result: dict) -> None:
 
 def draw_map(result: dict, compare: dict | None = None) -> bytes:
     """The map's figure as PNG bytes."""
-    fig = new_figure(7.2, 3.9)
+    fig = new_figure(7.5, 4.4)
     grid = fig.add_gridspec(1, 2, width_ratios=(1.0, 1.45))
     _polar(fig.add_subplot(grid[0, 0], projection="polar"), result, compare)
     _heatmap(fig, fig.add_subplot(grid[0, 1]), result)
-    fig.suptitle(f"Push-recovery map: {_describe(result)} (exact impulses, 50 ms; pass = no fall and "
-                 f"{result['settings']['steps_after']} more steps)", fontsize=8.5)
+    fig.suptitle(f"Push-recovery map: {_describe(result)}\nexact impulses (50 ms on the trunk); a push is "
+                 f"recovered without a fall and with {result['settings']['steps_after']} more steps", fontsize=8)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
     return buf.getvalue()
