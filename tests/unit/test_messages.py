@@ -1,5 +1,7 @@
-"""Message codecs: exact float round trip, schema checks, precise errors, drop counters."""
+"""Message codecs: exact float round trip, schema checks, precise errors, drop counters, seals, limits."""
 
+import hashlib
+import hmac
 import json
 import math
 from dataclasses import fields
@@ -7,11 +9,14 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
+from pushlab.episode.config import EpisodeConfig
 from pushlab.robot import NUM_JOINTS
 from pushlab.state import JointCommand, SensorReadings
+from pushlab.transport import auth, limits
 from pushlab.transport import codec as json_codec
 from pushlab.transport import messages as m
 from pushlab.transport import requests as rq
+from pushlab.transport.limits import MAX_PAYLOAD_BYTES
 from pushlab.world.truth import GroundTruth
 
 #: Ground-truth fields the sensor readings do not have (none of them may travel on ``state``).
@@ -357,3 +362,54 @@ def test_streams_refuse_bad_fields(stream, field, value):
     with pytest.raises(m.DecodeError) as exc:
         m.decode_stream(stream, m.encode(stream, {**base, field: value}, "r"))
     assert exc.value.reason == "bad_field" and field in str(exc.value)
+
+
+@pytest.mark.parametrize("config", [
+    {"gait": "normal", "steps": "4"}, {"gait": "normal", "steps": True}, {"gait": "normal", "seed": 1.0},
+    {"gait": "normal", "speed": "0.2"}, {"gait": "normal", "pushes": [{"level": "low", "time_s": "1"}]},
+    {"gait": "normal", "pushes": [{"level": "low", "time_s": 1.0, "x": 1}]}, {"gait": "normal", "bogus": 1},
+    {"gait": "normal", "pushes": [{"level": "low", "time_s": 1.0}] * 300}, {"gait": 7}, [],
+])
+def test_a_states_config_has_strict_types(config):
+    with pytest.raises(m.DecodeError, match="config") as exc:
+        m.decode_state(m.encode_state("r", "e", config, _state(np.random.default_rng(1))))
+    assert exc.value.reason == "bad_field"
+    cfg = json.loads(json.dumps(EpisodeConfig(steps=4, pushes=[{"level": "low", "time_s": 1.0}]).to_dict()))
+    assert m.decode_state(m.encode_state("r", "e", cfg, _state(np.random.default_rng(1)))).config == cfg
+
+
+def test_seals_bind_the_bytes_to_the_lease_key():
+    key, other = auth.new_key(), auth.new_key()
+    body = m.encode_command("r1", "ep", _command(np.random.default_rng(5)), lease=3, instance="c")
+    sealed = auth.seal(key, body)
+    obj = json.loads(sealed)
+    assert obj["mac"] == hmac.new(key, body, hashlib.sha256).hexdigest()  # stdlib alone checks it
+    assert auth.unseal(key, sealed) == body
+    assert m.decode_command(sealed).command == m.decode_command(body).command  # readers ignore the mac
+    assert auth.unseal(other, sealed) is None and auth.unseal(None, sealed) is None
+    assert auth.unseal(key, body) is None and auth.unseal(key, sealed[:-3] + b'"}') is None
+    limp = json.dumps({**obj, "kp": [0.0] * 12}, separators=(",", ":")).encode()
+    assert auth.unseal(key, limp) is None  # a changed command keeps no seal
+    replay = sealed.replace(b'"seq":', b'"seq":1', 1)
+    assert auth.unseal(key, replay) is None  # nor one moved to another tick
+    with pytest.raises(ValueError):
+        auth.seal(key, b"[]")
+
+
+def test_instances_prove_themselves_with_their_secret():
+    inst, secret = auth.new_identity()
+    assert len(inst) == auth.INSTANCE_HEX and auth.proves(inst, secret)
+    other, other_secret = auth.new_identity()
+    assert not auth.proves(inst, other_secret) and not auth.proves(inst, None) and not auth.proves(inst, inst)
+    req = rq.parse_request("lease", json.dumps({"instance": inst, "secret": secret}))
+    assert req.op == "acquire" and req.to is None
+    for bad in ({"instance": inst}, {"instance": "x", "secret": secret}, {"instance": inst, "secret": secret,
+                "op": "steal"}, {"instance": inst, "secret": 12}):
+        with pytest.raises(rq.ControlRequestError):
+            rq.parse_request("lease", json.dumps(bad))
+
+
+def test_oversized_requests_are_refused_before_parsing():
+    with pytest.raises(rq.ControlRequestError, match="larger than"):
+        rq.parse_request("start", b'{"gait": "normal", "pad": "' + b"x" * MAX_PAYLOAD_BYTES + b'"}')
+    assert limits.payload_len(None) == 0 and limits.too_large(b"x" * (MAX_PAYLOAD_BYTES + 1))

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import time
 import uuid
+from collections import Counter
 from dataclasses import dataclass, field, fields, replace
 from enum import StrEnum
 
@@ -76,6 +77,7 @@ class EpisodeRun:
     strategy: Strategy | None = None
     lease_epoch: int | None = None  # the control lease this run's segment is driven under
     lease_holder: str | None = None
+    drops_at_start: Counter = field(default_factory=Counter)  # the worker's drop counts when it started
     # counters
     deadline_misses: int = 0
     consecutive_misses: int = 0

@@ -284,7 +284,9 @@ class SimService:
         r.close_degraded(time.perf_counter())
         if reason in (EndReason.DONE, EndReason.FELL):
             self.pub.telemetry(r)  # the final state, which no controller needs
-        summary = r.plant.summary({**r.transport_summary(), "end_reason": reason})
+        summary = r.plant.summary({**r.transport_summary(), "end_reason": reason,
+                                   "dropped": self.drops.as_dict(since=r.drops_at_start),
+                                   "lease": self.lease.status()})
         self.pub.summary(summary)
         self.last_run_status = r.status()
         self.active_run = None

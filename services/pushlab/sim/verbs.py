@@ -108,6 +108,7 @@ class ControlVerbs:
         except (ValueError, TypeError, KeyError) as exc:
             raise ControlRequestError(f"start: {exc}") from None
         r = EpisodeRun(svc.robot, cfg.to_dict(), req.clock, plant)
+        r.drops_at_start = svc.drops.snapshot()
         svc.active_run = r
         svc.episodes += 1
         log.info("sim %s: episode %s started (%s, %s)", svc.robot, r.id, req.clock, r.config)

@@ -19,12 +19,13 @@ from dataclasses import fields as dataclass_fields
 from enum import StrEnum
 from typing import Any
 
+from pushlab.episode.config import EpisodeConfig
 from pushlab.robot import JOINT_NAMES, NUM_JOINTS
 from pushlab.state import JointCommand, SensorReadings
 from pushlab.transport import codec
 from pushlab.transport.fields import MAX_ITEMS, Row, is_nums, is_vectors, table
 from pushlab.vocabulary import Clock, PushMode, Region, SensorProfile, Strategy, StrategySet
-from pushlab.world.pushes import LEVEL_NAMES
+from pushlab.world.pushes import LEVEL_NAMES, PushSpec
 from pushlab.world.truth import GroundTruth
 
 PushLevelName = str  # a PushLevel or "impulse" (pushlab.world.pushes.LEVEL_NAMES)
@@ -157,7 +158,25 @@ SHAPES: dict[str, Any] = {
     **{n: lambda v: is_vectors(v, 3) for n in ("accel", "gyro")},
     **{n: lambda v: is_vectors(v, 3, 2) for n in ("ankle_force", "ankle_torque", "foot_pos")},
 }
-_STATE_ROWS = table(_StateEnvelope, {"origin": 3}) + table(SensorReadings, LENGTHS, checks=SHAPES)
+_PUSH_SPEC_ROWS = table(PushSpec)
+
+
+def _rows_ok(rows: tuple[Row, ...], v: Any) -> bool:
+    """``v`` is an object whose fields are all ``rows``' and pass their strict checks."""
+    if type(v) is not dict or not v.keys() <= {r.name for r in rows}:
+        return False
+    return all(r.check(v[r.name]) for r in rows if r.name in v)
+
+
+def _is_push_specs(v: Any) -> bool:
+    return type(v) is list and len(v) <= MAX_ITEMS and all(_rows_ok(_PUSH_SPEC_ROWS, p) for p in v)
+
+
+_CONFIG_ROWS = table(EpisodeConfig, extra={"list[PushSpec]": _is_push_specs})
+#: The state's ``config``: an ``EpisodeConfig.to_dict()`` with strict JSON types (no "4" or true
+#: for a number); its rules are ``EpisodeConfig.validate``'s when the controller builds a core.
+SHAPES["config"] = lambda v: _rows_ok(_CONFIG_ROWS, v)
+_STATE_ROWS = table(_StateEnvelope, {"origin": 3}, checks=SHAPES) + table(SensorReadings, LENGTHS, checks=SHAPES)
 _COMMAND_ROWS = table(_CommandEnvelope) + table(JointCommand, LENGTHS)
 _STATE_NAMES = tuple(f.name for f in dataclass_fields(SensorReadings))
 _COMMAND_NAMES = tuple(f.name for f in dataclass_fields(JointCommand))
@@ -379,6 +398,8 @@ class EpisodeMsg:
     control_rtt_us: dict | None = None
     transport_rtt_us: dict | None = None
     tick_us: dict | None = None
+    dropped: dict | None = None  # the sim's drops during the episode ({total, by_key: {key: {reason: n}}})
+    lease: dict | None = None  # the control lease the episode ended under ({holder, epoch, claimed})
     robot: str | None = None
 
 
@@ -503,13 +524,25 @@ def strategy_body(seq: int, t: float, strategy: str, previous: str | None) -> di
 # ----------------------------------------------------------------------------- drop counters
 
 class DropCounter:
-    """Counts dropped messages by key and reason (what ``status.dropped`` reports)."""
+    """Counts dropped messages by key and reason (what ``status.dropped`` reports). At most
+    ``MAX_KEYS`` keys are named; drops on further keys (e.g. a flood on made-up robot ids) count
+    under ``OTHER_KEY``, so neither the counter nor the status message grows without bound."""
+
+    MAX_KEYS = 64
+    OTHER_KEY = "(other keys)"
 
     def __init__(self) -> None:
         self._by: Counter[tuple[str, str]] = Counter()
+        self._keys: set[str] = set()
 
     def add(self, key: str, reason: str) -> None:
-        self._by[(str(key), reason)] += 1
+        key = str(key)
+        if key not in self._keys:
+            if len(self._keys) >= self.MAX_KEYS:
+                key = self.OTHER_KEY
+            else:
+                self._keys.add(key)
+        self._by[(key, reason)] += 1
 
     @property
     def total(self) -> int:
@@ -521,10 +554,13 @@ class DropCounter:
             if (key is None or k == key) and (reason is None or r == reason)
         )
 
-    def as_dict(self) -> dict:
+    def snapshot(self) -> Counter[tuple[str, str]]:
+        return Counter(self._by)
+
+    def as_dict(self, since: Counter[tuple[str, str]] | None = None) -> dict:
+        """``{total, by_key: {key: {reason: n}}}``; only the drops after ``since`` (a snapshot)."""
+        by = self._by if since is None else self._by - since
         by_key: dict[str, dict[str, int]] = {}
-        for (k, r), n in sorted(self._by.items()):
+        for (k, r), n in sorted(by.items()):
             by_key.setdefault(k, {})[r] = n
-        return {"total": self.total, "by_key": by_key}
-
-
+        return {"total": sum(by.values()), "by_key": by_key}

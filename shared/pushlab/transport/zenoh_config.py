@@ -3,6 +3,8 @@
 ``--config FILE`` (or ``ZENOH_CONFIG``) is read first; ``--mode``, ``--listen`` and ``--connect``
 override it. Multicast scouting is off unless ``--multicast-scouting`` is given, and with no
 endpoints at all a service opens no listener on a public interface: defaults are loopback only.
+Links take messages up to ``limits.ZENOH_MAX_MESSAGE_BYTES`` unless the config file sets its own
+``transport/link/rx/max_message_size``.
 """
 
 from __future__ import annotations
@@ -14,8 +16,12 @@ import socket
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from pushlab.transport.limits import ZENOH_MAX_MESSAGE_BYTES
+
 MODES = ("peer", "client", "router")
 LOOPBACK = "127.0.0.1"
+_MAX_MESSAGE = "transport/link/rx/max_message_size"
+ZENOH_DEFAULT_MAX_MESSAGE = 1 << 30  # zenoh 1.x's own default (1 GiB)
 
 
 @dataclass
@@ -92,6 +98,8 @@ def build_config(opts: ZenohOptions | None = None, env: dict[str, str] | None = 
         conf.insert_json5("listen/endpoints", json.dumps([f"tcp/{LOOPBACK}:0"]))
     if opts.connect:
         conf.insert_json5("connect/endpoints", json.dumps(list(opts.connect)))
+    if json.loads(conf.get_json(_MAX_MESSAGE)) == ZENOH_DEFAULT_MAX_MESSAGE:  # a config file's own limit stays
+        conf.insert_json5(_MAX_MESSAGE, str(ZENOH_MAX_MESSAGE_BYTES))
     conf.insert_json5("scouting/multicast/enabled", "true" if opts.multicast_scouting else "false")
     if not opts.multicast_scouting:
         conf.insert_json5("scouting/gossip/enabled", "true")  # peers learn each other via links
