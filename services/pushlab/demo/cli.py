@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 
 
 def _levels(text: str) -> tuple[str, ...]:
@@ -75,12 +76,21 @@ def _demo(args: argparse.Namespace) -> int:
     for name, note in result["notes"].items():
         print(f"note: {name}: {note}")
     if result["recordings"]:
-        rerun = _rerun_command()
-        print(f"recordings ({len(result['recordings'])}) in {opts.out}/; open one with `rerun FILE`, e.g.")
-        print(f"  {rerun} {result['recordings'][0]}")
-        print(f"or all of them: {rerun} {opts.out}/*.rrd")
+        print(recordings_hint(result["recordings"], opts.out))
     print(f"done in {result['wall_s']:.0f} s; every process stopped (exit codes {result['exit_codes']})")
     return 0
+
+
+def recordings_hint(recordings: list[str], out) -> str:
+    """How to open the demo's recordings: ``pushlab view`` one, all, or in a browser."""
+    first = shlex.quote(str(recordings[0]))
+    folder = shlex.quote(str(out))
+    return "\n".join([
+        f"recordings ({len(recordings)}) in {out}/; open one in the Rerun viewer, e.g.",
+        f"  pushlab view {first}",
+        f"or all of them: pushlab view {folder}   (in a browser: pushlab view {folder} --web)",
+        f"(the viewer itself: {_rerun_command()} {first})",
+    ])
 
 
 def _rerun_command() -> str:
