@@ -1,6 +1,11 @@
 # pushlab on one Docker host: a Zenoh router (zenohd) and the services as its clients over
-# mutual TLS. Before the first `docker compose -f deploy/compose.yaml up`:
-#   deploy/zenoh/make-certs.sh            # lab CA + router/service/viewer certificates
+# mutual TLS (no plain-TCP listener). Before the first `docker compose -f deploy/compose.yaml up`:
+#   deploy/zenoh/make-certs.sh            # lab CA + one certificate per identity (never committed)
+# Each container mounts the CA and only its own identity's certificate and key, as
+# /etc/zenoh/tls/identity.pem and identity-key.pem (deploy/zenoh/client.json5); the router's
+# access control (deploy/zenoh/router.json5) lets each identity do its job only. Operators and
+# viewers on the host use client.json5 with operator.pem / viewer.pem and `tls/localhost:7447`
+# (the router certificate names `localhost` when make-certs.sh is given it).
 # Published on the host's loopback only: the router (7447, TLS) and the classifier REST (8000).
 # More sims: copy a sim-N service with its own --robot id (robot ids are key chunks).
 name: pushlab
@@ -15,11 +20,15 @@ x-pushlab: &pushlab
   depends_on:
     zenoh:
       condition: service_healthy
-  volumes:
-    - ./zenoh/client.json5:/etc/pushlab/zenoh.json5:ro
-    - ./zenoh/tls:/etc/zenoh/tls:ro
   environment:
     ZENOH_CONFIG: /etc/pushlab/zenoh.json5
+
+# the Zenoh client config, the CA, and one identity's certificate and key
+x-tls-sim: &tls-sim
+  - ./zenoh/client.json5:/etc/pushlab/zenoh.json5:ro
+  - ./zenoh/tls/ca.pem:/etc/zenoh/tls/ca.pem:ro
+  - ./zenoh/tls/sim.pem:/etc/zenoh/tls/identity.pem:ro
+  - ./zenoh/tls/sim-key.pem:/etc/zenoh/tls/identity-key.pem:ro
 
 services:
   zenoh:
@@ -30,7 +39,9 @@ services:
     command: ["-c", "/etc/zenoh/router.json5"]
     volumes:
       - ./zenoh/router.json5:/etc/zenoh/router.json5:ro
-      - ./zenoh/tls:/etc/zenoh/tls:ro
+      - ./zenoh/tls/ca.pem:/etc/zenoh/tls/ca.pem:ro
+      - ./zenoh/tls/router.pem:/etc/zenoh/tls/router.pem:ro
+      - ./zenoh/tls/router-key.pem:/etc/zenoh/tls/router-key.pem:ro
     ports:
       - "127.0.0.1:7447:7447"
     healthcheck:
@@ -45,6 +56,7 @@ services:
     <<: *pushlab
     hostname: sim-1
     command: ["serve", "sim", "--robot", "sim-1", "--bodies-hz", "50"]
+    volumes: *tls-sim
     healthcheck:
       test: ["CMD", "python", "-m", "pushlab.health", "live", "--role", "sim", "--robot", "sim-1"]
       interval: 15s
@@ -56,6 +68,7 @@ services:
     <<: *pushlab
     hostname: sim-2
     command: ["serve", "sim", "--robot", "sim-2", "--bodies-hz", "50"]
+    volumes: *tls-sim
     healthcheck:
       test: ["CMD", "python", "-m", "pushlab.health", "live", "--role", "sim", "--robot", "sim-2"]
       interval: 15s
@@ -67,6 +80,11 @@ services:
     <<: *pushlab
     hostname: controller
     command: ["serve", "controller", "--all"]
+    volumes:
+      - ./zenoh/client.json5:/etc/pushlab/zenoh.json5:ro
+      - ./zenoh/tls/ca.pem:/etc/zenoh/tls/ca.pem:ro
+      - ./zenoh/tls/controller.pem:/etc/zenoh/tls/identity.pem:ro
+      - ./zenoh/tls/controller-key.pem:/etc/zenoh/tls/identity-key.pem:ro
     healthcheck:
       test: ["CMD", "python", "-m", "pushlab.health", "live", "--role", "controller"]
       interval: 15s
@@ -81,7 +99,9 @@ services:
     command: ["serve", "classifier", "--host", "classifier", "--port", "8000", "--models", "/data/models"]
     volumes:
       - ./zenoh/client.json5:/etc/pushlab/zenoh.json5:ro
-      - ./zenoh/tls:/etc/zenoh/tls:ro
+      - ./zenoh/tls/ca.pem:/etc/zenoh/tls/ca.pem:ro
+      - ./zenoh/tls/classifier.pem:/etc/zenoh/tls/identity.pem:ro
+      - ./zenoh/tls/classifier-key.pem:/etc/zenoh/tls/identity-key.pem:ro
       - models:/data/models
       - datasets:/data/datasets
     ports:
@@ -99,7 +119,9 @@ services:
     command: ["serve", "recorder", "--out", "/data/recordings"]
     volumes:
       - ./zenoh/client.json5:/etc/pushlab/zenoh.json5:ro
-      - ./zenoh/tls:/etc/zenoh/tls:ro
+      - ./zenoh/tls/ca.pem:/etc/zenoh/tls/ca.pem:ro
+      - ./zenoh/tls/recorder.pem:/etc/zenoh/tls/identity.pem:ro
+      - ./zenoh/tls/recorder-key.pem:/etc/zenoh/tls/identity-key.pem:ro
       - recordings:/data/recordings
     healthcheck:
       test: ["CMD", "python", "-m", "pushlab.health", "live", "--role", "recorder"]

@@ -43,7 +43,12 @@ spec:
         - name: zenoh-config
           configMap: {name: pushlab-zenoh}
         - name: tls
-          secret: {secretName: zenoh-tls}
+          secret:
+            secretName: zenoh-tls
+            items:
+              - {key: ca.pem, path: ca.pem}
+              - {key: classifier.pem, path: identity.pem}
+              - {key: classifier-key.pem, path: identity-key.pem, mode: 0400}
 ---
 apiVersion: v1
 kind: Service

@@ -34,4 +34,9 @@ spec:
         - name: zenoh-config
           configMap: {name: pushlab-zenoh}
         - name: tls
-          secret: {secretName: zenoh-tls}
+          secret:
+            secretName: zenoh-tls
+            items:
+              - {key: ca.pem, path: ca.pem}
+              - {key: controller.pem, path: identity.pem}
+              - {key: controller-key.pem, path: identity-key.pem, mode: 0400}

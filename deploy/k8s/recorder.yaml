@@ -42,4 +42,9 @@ spec:
         - name: zenoh-config
           configMap: {name: pushlab-zenoh}
         - name: tls
-          secret: {secretName: zenoh-tls}
+          secret:
+            secretName: zenoh-tls
+            items:
+              - {key: ca.pem, path: ca.pem}
+              - {key: recorder.pem, path: identity.pem}
+              - {key: recorder-key.pem, path: identity-key.pem, mode: 0400}

@@ -41,4 +41,9 @@ spec:
         - name: zenoh-config
           configMap: {name: pushlab-zenoh}
         - name: tls
-          secret: {secretName: zenoh-tls}
+          secret:
+            secretName: zenoh-tls
+            items:
+              - {key: ca.pem, path: ca.pem}
+              - {key: sim.pem, path: identity.pem}
+              - {key: sim-key.pem, path: identity-key.pem, mode: 0400}

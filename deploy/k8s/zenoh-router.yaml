@@ -1,8 +1,8 @@
 # The Zenoh router. Its config is deploy/zenoh/router.json5 as a ConfigMap, its certificates the
-# `zenoh-tls` secret (see docs/deploy.md):
+# `zenoh-tls` secret (see docs/deploy.md); each pod mounts the CA and its own identity only:
 #   kubectl -n pushlab create configmap zenoh-router --from-file=router.json5=deploy/zenoh/router.json5
 #   kubectl -n pushlab create secret generic zenoh-tls --from-file=deploy/zenoh/tls/
-# It listens on its pod address (the file's compose hostname is replaced by --listen).
+# It listens on its pod address, TLS only (the file's compose hostname is replaced by --listen).
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -20,13 +20,12 @@ spec:
       containers:
         - name: zenohd
           image: eclipse/zenoh:1.10.2
-          args: ["-c", "/etc/zenoh/router.json5", "--listen", "tls/$(POD_IP):7447", "--listen", "tcp/$(POD_IP):7448"]
+          args: ["-c", "/etc/zenoh/router.json5", "--listen", "tls/$(POD_IP):7447"]
           env:
             - name: POD_IP
               valueFrom: {fieldRef: {fieldPath: status.podIP}}
           ports:
             - {name: zenoh-tls, containerPort: 7447}
-            - {name: zenoh-tcp, containerPort: 7448}
           readinessProbe:
             tcpSocket: {port: zenoh-tls}
             periodSeconds: 5
@@ -43,7 +42,12 @@ spec:
         - name: config
           configMap: {name: zenoh-router}
         - name: tls
-          secret: {secretName: zenoh-tls}
+          secret:
+            secretName: zenoh-tls
+            items:
+              - {key: ca.pem, path: ca.pem}
+              - {key: router.pem, path: router.pem}
+              - {key: router-key.pem, path: router-key.pem, mode: 0400}
 ---
 apiVersion: v1
 kind: Service
@@ -54,4 +58,3 @@ spec:
   selector: {app.kubernetes.io/name: zenoh-router}
   ports:
     - {name: zenoh-tls, port: 7447, targetPort: zenoh-tls}
-    - {name: zenoh-tcp, port: 7448, targetPort: zenoh-tcp}

@@ -4,7 +4,6 @@ ports and host names agree, the Zenoh configs load (strict schema) and TLS + acc
 from __future__ import annotations
 
 import json
-import os
 import re
 import shlex
 import shutil
@@ -161,8 +160,8 @@ def test_zenoh_ports_and_hosts_agree():
     listen = [endpoint(expand([a], {"POD_IP"})[0]) for a in router_c["args"][router_c["args"].index("--listen"):]
               if "/" in a]
     assert {(p, n) for p, _, n in listen} == {(p, n) for p, _, n in router_eps}
-    assert svc_ports["zenoh-tls"] == container_ports["zenoh-tls"] == port
-    assert svc_ports["zenoh-tcp"] == container_ports["zenoh-tcp"] == next(n for p, _, n in router_eps if p == "tcp")
+    assert svc_ports == container_ports == {"zenoh-tls": port}  # no plain-TCP port anywhere
+    assert [e for e in router_eps if e[0] != "tls"] == []
     certs = (DEPLOY / "zenoh" / "make-certs.sh").read_text()
     assert re.search(r'NAMES=\$\{\*:-"zenoh zenoh-router"\}', certs)  # the router cert names both hosts
 
@@ -221,15 +220,51 @@ def test_no_literal_addresses_but_loopback():
 
 
 # ------------------------------------------------------------------------------ TLS + ACL, live
+IDENTITIES = {"sim-1": "sim", "sim-2": "sim", "controller": "controller", "classifier": "classifier",
+              "recorder": "recorder", "pushlab-sim": "sim", "pushlab-controller": "controller",
+              "pushlab-classifier": "classifier", "pushlab-recorder": "recorder"}
+
+
+def test_each_container_mounts_the_ca_and_its_own_identity_only():
+    for name, svc in compose()["services"].items():
+        mounts = [v for v in svc.get("volumes", []) if "/etc/zenoh/tls" in v]
+        if name == "zenoh":
+            assert sorted(m.split(":")[0] for m in mounts) == [
+                "./zenoh/tls/ca.pem", "./zenoh/tls/router-key.pem", "./zenoh/tls/router.pem"]
+        elif name in IDENTITIES:
+            ident = IDENTITIES[name]
+            assert sorted(m.split(":")[:2] for m in mounts) == [
+                ["./zenoh/tls/ca.pem", "/etc/zenoh/tls/ca.pem"],
+                [f"./zenoh/tls/{ident}-key.pem", "/etc/zenoh/tls/identity-key.pem"],
+                [f"./zenoh/tls/{ident}.pem", "/etc/zenoh/tls/identity.pem"]], name
+        else:
+            assert mounts == [], name  # jobs talk to no one over Zenoh
+    for d in k8s_docs():
+        if d["kind"] != "Deployment":
+            continue
+        name = d["metadata"]["name"]
+        [tls] = [v for v in d["spec"]["template"]["spec"]["volumes"] if v["name"] == "tls"]
+        keys = sorted(i["key"] for i in tls["secret"]["items"])
+        ident = "router" if name == "zenoh-router" else IDENTITIES[name]
+        assert keys == sorted(["ca.pem", f"{ident}.pem", f"{ident}-key.pem"]), name
+    certs = (DEPLOY / "zenoh" / "make-certs.sh").read_text()
+    names = set(re.search(r'IDENTITIES="([^"]+)"', certs).group(1).split())
+    assert names == {"sim", "controller", "operator", "viewer", "recorder", "classifier"}
+    router = (DEPLOY / "zenoh" / "router.json5").read_text()
+    assert {f"pushlab-{n}" for n in names} <= set(re.findall(r'cert_common_names: \["([^"]+)"\]', router))
+    assert (DEPLOY / "zenoh" / ".gitignore").read_text().splitlines()[-1] == "tls/"
+
+
 @pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl not installed")
 def test_router_config_tls_and_access_control(tmp_path):
-    """The router config with its certificates, on loopback: services talk, a viewer only listens."""
+    """The router config with its certificates, on loopback: a sim's state reaches the controller
+    and a viewer; the viewer's command reaches no one."""
     zenoh = pytest.importorskip("zenoh")
     from pushlab.transport.zenoh_config import free_port
 
     certs = tmp_path / "tls"
     subprocess.run(["sh", str(DEPLOY / "zenoh" / "make-certs.sh"), str(certs), "localhost"], check=True,
-                   capture_output=True, timeout=60, env={**os.environ, "BITS": "2048"})
+                   capture_output=True, timeout=60)
     port = free_port()
 
     def relocate(conf, cert: str | None = None) -> None:
@@ -237,6 +272,7 @@ def test_router_config_tls_and_access_control(tmp_path):
         tls = {k: v.replace("/etc/zenoh/tls", str(certs)) if isinstance(v, str) else v for k, v in tls.items()}
         if cert:
             tls["connect_certificate"], tls["connect_private_key"] = f"{certs}/{cert}.pem", f"{certs}/{cert}-key.pem"
+        assert not cert or tls["connect_certificate"] == f"{certs}/{cert}.pem"
         conf.insert_json5("transport/link/tls", json.dumps(tls))
 
     router = zenoh_conf(ROUTER)
@@ -250,10 +286,11 @@ def test_router_config_tls_and_access_control(tmp_path):
         relocate(c, cert)
         return zenoh.open(c)
 
-    with zenoh.open(router), client("service") as a, client("service") as b, client("viewer") as viewer:
+    with zenoh.open(router), client("sim") as a, client("controller") as b, client("viewer") as viewer:
         got_b: list[str] = []
         got_viewer: list[str] = []
-        b.declare_subscriber("pushlab/**", lambda s: got_b.append(str(s.key_expr)))
+        b.declare_subscriber("pushlab/*/state", lambda s: got_b.append(str(s.key_expr)))
+        a.declare_subscriber("pushlab/*/command", lambda s: got_b.append(str(s.key_expr)))
         viewer.declare_subscriber("pushlab/**", lambda s: got_viewer.append(str(s.key_expr)))
         time.sleep(0.5)
         a.put("pushlab/r1/state", b"{}")
