@@ -7,9 +7,13 @@ Inter web font (fonts.googleapis.com) and the examples of its welcome screen (ap
 gate answers both in the browser with empty documents, so nothing is sent and nothing fails.
 
 The viewer draws everything (panels and text too) into one WebGL canvas: the page has no text or
-accessibility tree to read. So the test looks at the pixels: the recording is loaded when the
-colours only its entities have (the push arrow's magenta, the COM trail's green, the measured and
-reference ZMP plot lines) appear on screen; the loading screen and the empty viewer have none.
+accessibility tree to read. So the test looks at the pixels: the recording is drawn when the
+colours only its entities have (the push arrow's magenta, the COM trail's green, the measured ZMP's
+red) appear on screen. Measured as a control: the loading screen has none of them, and neither has
+the same viewer showing another recording (one point and one text line) after 150 s; the
+reference ZMP's blue is no use, the viewer's own selection highlight has it. The screenshot's
+standard deviation tells a blank page (about 7) from a drawn one (about 24 with that control
+recording, 44 with this one).
 """
 
 from __future__ import annotations
@@ -40,8 +44,7 @@ POLL_S = 2.0
 #: Hosts the viewer's page asks, and what the gate answers them with (in the browser).
 ANSWERS = {"fonts.googleapis.com": ("text/css", ""), "app.rerun.io": ("application/json", "[]")}
 #: Colours only the recording's entities have, and how many pixels of each make "drawn".
-ENTITY_COLORS = {"push arrow": COLORS["push"], "COM trail": COLORS["com"], "ZMP measured": COLORS["zmp"],
-                 "ZMP reference": COLORS["zmp_ref"]}
+ENTITY_COLORS = {"push arrow": COLORS["push"], "COM trail": COLORS["com"], "ZMP measured": COLORS["zmp"]}
 MIN_PIXELS = 30
 COLOR_TOLERANCE = 40  # sum of absolute RGB differences (anti-aliasing, shading)
 #: Console errors that are not about the recording: none are known today (add narrowly if needed).
@@ -143,7 +146,7 @@ def test_the_web_viewer_draws_the_recording(viewer, loopback_page):
     print(f"viewer drew the recording after {drawn_s:.0f} s; entity colour pixels {seen}; "
           f"screenshot std {rgb.std():.1f}")
     assert min(seen.values()) >= MIN_PIXELS, f"not drawn within {DRAW_S:.0f} s: {seen}"
-    assert rgb.std() > 20.0  # panels, plots and the robot, not a blank or one-colour page
+    assert rgb.std() > 15.0  # not a blank or one-colour page
     assert gate.left == [], f"requests past loopback: {gate.left}"
     assert {urlsplit(u).hostname for u in gate.answered} <= set(ANSWERS), gate.answered
     assert gate.failed == [], gate.failed
