@@ -150,8 +150,12 @@ def test_a_rogue_without_the_lease_changes_nothing(stack, reference):
     state_drops = ctl["dropped"]["by_key"][f"pushlab/{R}/state"]
     assert state_drops["bad_mac"] >= rogue.sent["state"], (state_drops, rogue.sent)
     assert ctl["cores_built"] == built_before + 1  # no core for a forged or fake episode
-    # the standby reads no state (it has no key), so it answers none and reports no robot
-    assert {m.obj["instance"] for m in col.on("status") if m.obj and m.obj.get("role") == "controller"} == {holder}
+    # the standby reads no state (it has no key): it answers none and counts what it could not read
+    now = time.monotonic()
+    standby = col.wait_for(lambda m: m.key == f"pushlab/{R}/status" and m.obj.get("role") == "controller"
+                           and m.obj.get("instance") != holder and m.wall > now, 10, "the standby's status").obj
+    assert standby["commands"] == 0 and standby["cores_built"] == 0 and standby["lease"] is None
+    assert standby["dropped"]["by_key"][f"pushlab/{R}/state"]["no_lease"] > 0
     real = [m.obj for m in col.on("command") if m.obj and m.obj.get("episode") == ep and m.obj["kp"] != [0.0] * 12]
     assert real and {c["instance"] for c in real} == {holder} and all(auth.MAC_FIELD in c for c in real)
 

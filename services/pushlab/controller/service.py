@@ -166,9 +166,10 @@ class ControllerService:
 
     # -- status -------------------------------------------------------------------------------
     def _publish_status(self, now: float) -> None:
-        for robot, stats in list(self.dispatch.stats.items()):
-            if now - stats.last_seen > ACTIVE_S:
-                continue
+        """The status of each robot served lately or whose sim is present (so the drops of a robot
+        whose states this controller cannot read, e.g. it stands by without the lease, show too)."""
+        active = {r for r, st in self.dispatch.stats.items() if now - st.last_seen <= ACTIVE_S}
+        for robot in sorted(active | self.sims):
             body = {"role": keys.ROLE_CONTROLLER, "instance": self.instance, "health": "ok",
                     **self.dispatch.status(robot)}
             self._pub(robot, keys.STATUS).put(encode("status", body, robot))
