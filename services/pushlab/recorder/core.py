@@ -4,8 +4,10 @@ No Zenoh here (the transport is an edge, see ``service.py``): tests and the benc
 :meth:`RecorderCore.handle` directly. A recording opens on the first tick, push or strategy
 message of a new ``(robot, episode)``, and closes ``linger_s`` after its episode summary (so
 classifier predictions published right after the episode still land in it) or on
-:meth:`close_all`. While recording the file is ``.<name>.part``; once closed it is renamed to
-``<UTC start>-<robot>-<gait>-<push levels>-<episode>.rrd``.
+:meth:`close_all`. While recording the file is ``.<name>.part``; once closed it is renamed
+(``os.replace``, same folder) to ``name(...)``: by default :func:`recording_name`,
+``<UTC start>-<robot>-<gait>-<push levels>-<episode>.rrd``. The service (``service.py``) and
+``pushlab walk --record`` (``offline.py``) both write through this core.
 """
 
 from __future__ import annotations
