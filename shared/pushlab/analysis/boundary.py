@@ -11,6 +11,7 @@ sole taken from an unpushed run).
 from __future__ import annotations
 
 import copy
+import copyreg
 import functools
 import math
 from concurrent.futures import ProcessPoolExecutor
@@ -104,6 +105,39 @@ class WalkFork:
     def run(self, impulse: float) -> EpisodeResult:
         stop = None if self.probe.stop_steps is None else EarlyStop(self.probe.stop_steps)
         return self.episode(impulse).run(stop)
+
+
+def _copy_slots(obj: object) -> tuple:
+    """``copy`` / ``copyreg`` reduction of a ``__slots__`` object, slot by slot (set slots only)."""
+    cls = type(obj)
+    state = {}
+    for name in cls.__slots__:
+        try:
+            state[name] = object.__getattribute__(obj, name)
+        except AttributeError:
+            continue
+    return _rebuild_slots, (cls, state)
+
+
+def _rebuild_slots(cls: type, state: dict) -> object:
+    obj = object.__new__(cls)
+    for name, value in state.items():
+        object.__setattr__(obj, name, value)
+    return obj
+
+
+def _register_copyable() -> None:
+    """A lazy measurement (``pushlab.world.measurement.DeferredMeasurement``, when the world hands
+    one out) forwards every attribute to its value, so ``copy.deepcopy``'s probe of a bare new
+    instance would recurse: it is copied slot by slot instead."""
+    from pushlab.world import measurement
+
+    cls = getattr(measurement, "DeferredMeasurement", None)
+    if cls is not None and "__deepcopy__" not in vars(cls) and hasattr(cls, "__slots__"):
+        copyreg.pickle(cls, _copy_slots)
+
+
+_register_copyable()
 
 
 @functools.lru_cache(maxsize=2)
