@@ -226,6 +226,9 @@ def test_zenoh_queryable_answers_like_rest(server, data, gait_ready):
         with pytest.raises(ClassifierError) as e:
             query(s, "nope", {"features": [[1.0]]}, timeout=1)
         assert e.value.status == 504
+    metrics = httpx.get(server.url + "/metrics").text  # every Zenoh query counted, refusals by code
+    assert 'pushlab_classifier_zenoh_queries_total{status="ok",task="gait"} 1.0' in metrics
+    assert 'pushlab_classifier_zenoh_queries_total{status="422",task="gait"} 3.0' in metrics
 
 
 def test_restart_serves_the_same_model(server, gait_ready):

@@ -47,7 +47,8 @@ def _lifespan(zenoh_conf):
         if zenoh_conf is not None:
             from pushlab.classifier.zenoh_edge import queryables
 
-            edge = queryables(zenoh_conf, state.registry, state.settings.max_body, state.settings.max_json_depth)
+            edge = queryables(zenoh_conf, state.registry, state.settings.max_body, state.settings.max_json_depth,
+                              state.metrics)
         else:
             edge = nullcontext()
         with edge:

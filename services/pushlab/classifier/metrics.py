@@ -28,6 +28,7 @@ class ServiceMetrics:
     predictions: Any  # Counter by task
     models: Any  # Gauge
     http: Any  # Counter by route, method, status
+    zenoh: Any  # Counter of Zenoh queries by task and status (``ok`` or the error's code)
     _children: dict = field(default_factory=dict)
 
     def request(self, status: str):
@@ -43,6 +44,13 @@ class ServiceMetrics:
         c = self._children.get(key)
         if c is None:
             c = self._children[key] = self.http.labels(route, method, status)
+        return c
+
+    def zenoh_query(self, task: str, status: str):
+        key = ("z", task, status)
+        c = self._children.get(key)
+        if c is None:
+            c = self._children[key] = self.zenoh.labels(task, status)
         return c
 
     def predicted(self, task: str):
@@ -75,6 +83,9 @@ class ServiceMetrics:
             models=Gauge("pushlab_classifier_models", "models loaded", registry=reg),
             http=Counter("pushlab_classifier_http_requests", "HTTP requests by route template, method and status",
                          ["route", "method", "status"], registry=reg),
+            zenoh=Counter("pushlab_classifier_zenoh_queries", "Zenoh classify queries by task and status "
+                          "(ok, or the refused query's code: 413 too large, 422 malformed, 503 no model)",
+                          ["task", "status"], registry=reg),
         )
 
 
