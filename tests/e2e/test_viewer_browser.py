@@ -18,6 +18,7 @@ recording, 44 with this one).
 
 from __future__ import annotations
 
+import contextlib
 import io
 import queue
 import signal
@@ -57,10 +58,14 @@ def _pushlab(*argv: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory) -> Path:
+    """``pushlab walk --steps 2 --push low@1.6 --record FILE`` (its ``main``, in this process)."""
+    from pushlab.cli import main
+
     path = tmp_path_factory.mktemp("rec") / "walk.rrd"
-    p = subprocess.run(_pushlab("walk", "--steps", "2", "--push", "low@1.6", "--record", str(path)),
-                       capture_output=True, text=True, timeout=180)
-    assert p.returncode == 0, p.stderr[-3000:]
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(["walk", "--steps", "2", "--push", "low@1.6", "--record", str(path)])
+    assert code == 0 and f"recorded {path}" in out.getvalue(), out.getvalue()
     return path
 
 
