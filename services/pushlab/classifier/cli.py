@@ -41,6 +41,8 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
     t.add_argument("--ranking", choices=RANKINGS, default=RANKINGS[0])
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--no-record", action="store_true", help="skip the Rerun figures")
+    t.add_argument("--learning-curve", metavar="PNG", help="also write the learning curve here (it is always "
+                   "saved beside the model)")
     t.add_argument("--no-promote", action="store_true",
                    help="keep the task's current default (by default the new model is promoted to it)")
     t.add_argument("--json", action="store_true")
@@ -102,7 +104,8 @@ def _train(args) -> int:
     figures = None
     if not args.no_record:
         from pushlab.classifier.figures import record_figures as figures
-    model, path = train(args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed, figures)
+    model, path = train(args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed, figures,
+                        curve_png=args.learning_curve)
     if not args.no_promote:
         from pushlab.analysis.model_store import ModelStore
 
@@ -113,16 +116,26 @@ def _train(args) -> int:
         return 0
     refs = m["references"]
     print(f"{model.id} -> {path}")
-    print(f"  features ({len(model.features)}): {', '.join(model.features)}")
-    h = m["held_out"]
-    acc, n = h["accuracy"], m["n_test"]
-    print(f"  held-out accuracy {acc:.3f} (n={n}), ARI {h['ari']:.3f}, NMI {h['nmi']:.3f}")
-    print(
-        f"  raw-trajectory K-means {refs['kmeans_raw_trajectories']['accuracy']:.3f}, "
-        f"all-feature K-means {refs['kmeans_all_features']['accuracy']:.3f}, "
-        f"logistic regression {refs['logistic_regression']['accuracy']:.3f}, paper 0.603, Semwal 2017 0.893"
-    )
+    print(f"  features ({len(model.features)}, {m['selection']}): {', '.join(model.features)}")
+    print(f"  held-out n={m['n_test']} (train n={m['n_train']}; {m['split']})")
+    rows = [("K-means, ANOVA-selected features (the model)", m["held_out"])]
+    rows += [(name.replace("_", " "), refs[name]) for name in (
+        "kmeans_laplacian_selected", "kmeans_all_features", "kmeans_joint_features", "kmeans_raw_trajectories",
+        "kmeans_with_com_height", "kmeans_com_height_alone", "logistic_regression", "hist_gradient_boosting",
+    ) if name in refs]
+    for name, r in rows:
+        print(f"  {name:<48} accuracy {_f(r.get('accuracy'))}  ARI {_f(r.get('ari'))}  NMI {_f(r.get('nmi'))}")
+    curve = ", ".join(f"{p['n_train']}: {_f(p['kmeans'])}" for p in m["learning_curve"])
+    print(f"  learning curve (training episodes: K-means accuracy) {curve}")
+    print(f"  paper K-means {refs['paper_kmeans']:.3f}, Semwal et al. 2017 {refs['semwal_2017_deep']:.3f}")
+    ignored = {k: v for k, v in model.meta.get("ignored_files", {}).items() if v}
+    if ignored:
+        print(f"  ignored files not of the dataset: {ignored}")
     return 0
+
+
+def _f(x) -> str:
+    return "  -  " if x is None else f"{x:.3f}"
 
 
 def _promote(args) -> int:

@@ -1,5 +1,18 @@
 """Training: features -> ranking -> scaler + KMeans(k = classes) -> Hungarian map -> held-out
-evaluation, with the paper's raw-trajectory K-means and a logistic-regression ceiling beside it.
+evaluation, with references beside it, each named for what it is:
+
+- the model (``held_out``): K-means on ANOVA-selected features. The selection is supervised (the
+  ANOVA F score and the choice of k read the training labels), the clustering is not; the
+  Hungarian map reads the training labels to name the clusters.
+- ``kmeans_laplacian_selected``: the same K-means on features chosen without labels (Laplacian
+  score on a k-nearest-neighbour graph, k features by silhouette): unsupervised up to the map.
+- ``kmeans_all_features``, ``kmeans_joint_features``, ``kmeans_raw_trajectories`` (the paper's).
+- supervised ceilings on the same features: ``logistic_regression`` and ``hist_gradient_boosting``.
+- gait only: ``kmeans_with_com_height`` and ``kmeans_com_height_alone``, the estimated COM height
+  the gait features leave out (the commanded hip height read back).
+- ``learning_curve``: held-out accuracy against the number of training episodes (PNG beside the model).
+
+Every held-out score has accuracy after the Hungarian map, ARI and NMI (``mapping.scores``).
 
 Held-out data: either a second dataset (``test_dataset``, other seeds), or a stratified split of
 the one dataset by episode seed (within each class, every ``TEST_EVERY``-th seed in seed order
@@ -11,7 +24,9 @@ passes its Rerun one), so this module imports no service and no recording librar
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import io
 import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -117,16 +132,83 @@ def _joint_only(Xtr, ytr, Xte, yte, labels, names, ranking, seed) -> dict:
     return out
 
 
-def _reference_logreg(Xtr, ytr, Xte, yte, labels) -> dict:
+def _supervised(name: str, Xtr, ytr, Xte, yte, seed: int) -> dict:
+    """A supervised classifier's held-out accuracy, ARI and NMI (its predictions as clusters)."""
+    from sklearn.ensemble import HistGradientBoostingClassifier
     from sklearn.linear_model import LogisticRegression
+    from sklearn.metrics import adjusted_rand_score, normalized_mutual_info_score
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
     if len(set(ytr)) < 2:
         return {"accuracy": None}
-    clf = make_pipeline(StandardScaler(), LogisticRegression(max_iter=5000)).fit(Xtr, ytr)
-    pred = clf.predict(Xte)
-    return {"accuracy": float(np.mean(pred == yte)), "n": int(len(yte))}
+    if name == "logistic_regression":
+        clf = make_pipeline(StandardScaler(), LogisticRegression(max_iter=5000))
+    else:
+        # the default 20 rows a leaf would leave a few dozen episodes unsplit
+        clf = HistGradientBoostingClassifier(min_samples_leaf=max(2, min(20, len(ytr) // 8)), random_state=seed)
+    pred = clf.fit(Xtr, ytr).predict(Xte)
+    return {
+        "accuracy": float(np.mean(pred == yte)),
+        "ari": float(adjusted_rand_score(yte, pred)),
+        "nmi": float(normalized_mutual_info_score(yte, pred)),
+        "n": int(len(yte)),
+    }
+
+
+def laplacian_scores(X: np.ndarray, n_neighbors: int = 5) -> np.ndarray:
+    """Laplacian score of each feature (He, Cai & Niyogi 2005), no labels: how well it keeps the
+    neighbourhoods of the standardised data (heat-kernel k-NN graph). Lower is better; a
+    constant feature scores ``inf``."""
+    from sklearn.neighbors import kneighbors_graph
+
+    Z = _standardise(X)
+    k = max(1, min(n_neighbors, len(Z) - 1))
+    dist = kneighbors_graph(Z, k, mode="distance").toarray()
+    d2 = dist**2
+    t = float(d2[dist > 0].mean()) if (dist > 0).any() else 1.0
+    S = np.where(dist > 0, np.exp(-d2 / t), 0.0)
+    S = np.maximum(S, S.T)
+    deg = S.sum(1)
+    L = np.diag(deg) - S
+    out = np.full(X.shape[1], np.inf)
+    for j in range(X.shape[1]):
+        f = X[:, j] - (X[:, j] @ deg) / deg.sum()
+        den = float(f @ (deg * f))
+        if den > 1e-12 and np.ptp(X[:, j]) > 0:
+            out[j] = float(f @ L @ f) / den
+    return out
+
+
+def _standardise(X: np.ndarray) -> np.ndarray:
+    sd = X.std(0)
+    sd[sd == 0] = 1.0
+    return (X - X.mean(0)) / sd
+
+
+def choose_unsupervised(X: np.ndarray, n_clusters: int, seed: int) -> tuple[np.ndarray, list[dict]]:
+    """Features ranked by Laplacian score, k by the silhouette of K-means on them (no labels)."""
+    from sklearn.metrics import silhouette_score
+
+    order = np.argsort(laplacian_scores(X), kind="stable")
+    finite = int(np.sum(np.isfinite(laplacian_scores(X))))
+    sweep, best = [], None
+    for k in sorted({min(k, max(1, finite)) for k in K_CANDIDATES}):
+        idx = order[:k]
+        Z = _standardise(X[:, idx])
+        km = _kmeans(Z, n_clusters, seed)
+        sil = float(silhouette_score(Z, km.labels_)) if 1 < len(set(km.labels_)) < len(Z) else -1.0
+        sweep.append({"k": int(k), "silhouette": sil})
+        if best is None or sil > best[1] + 1e-9:
+            best = (idx, sil)
+    return best[0], sweep
+
+
+def _laplacian_kmeans(d: _Data, seed: int) -> dict:
+    idx, sweep = choose_unsupervised(d.Xtr, len(d.labels), seed)
+    out = _reference_kmeans(d.Xtr[:, idx], d.ytr, d.Xte[:, idx], d.yte, d.labels, seed, scaled=True)
+    return out | {"features": [d.names[i] for i in idx], "k_sweep": sweep,
+                  "selection": "Laplacian score, k by silhouette (no labels)"}
 
 
 class FigureWriter(Protocol):
@@ -163,6 +245,8 @@ def _load(task: str, dataset: str | Path, test_dataset: str | Path | None) -> _D
         split = split_by_seed(rows, label_col)
     if not split.train or not split.test:
         raise ValueError("need training and held-out episodes (dataset too small?)")
+    if any(r.get(label_col) is None for r in split.train + split.test):
+        raise ValueError(f"the dataset has no {label_col!r} labels (written before they existed): generate it again")
     ytr, yte = F.labels(task, split.train), F.labels(task, split.test)
     labels = clustered_classes(ytr)
     every_class = sorted(set(ytr.tolist()) | set(yte.tolist()))
@@ -172,18 +256,91 @@ def _load(task: str, dataset: str | Path, test_dataset: str | Path | None) -> _D
     return _Data(split, ytr, yte, Xtr, Xte, labels, every_class, list(F.feature_names(task)))
 
 
-def _references(d: _Data, idx: np.ndarray, ranking: str, seed: int) -> dict:
+def _references(task: str, d: _Data, idx: np.ndarray, ranking: str, seed: int) -> dict:
     """The reference classifiers beside ours, and the literature's numbers."""
     Rtr, Rte = F.raw_matrix(d.split.train), F.raw_matrix(d.split.test)
-    return {
+    out = {
+        "kmeans_laplacian_selected": _laplacian_kmeans(d, seed),
         "kmeans_raw_trajectories": _reference_kmeans(Rtr, d.ytr, Rte, d.yte, d.labels, seed, scaled=False),
         "kmeans_all_features": _reference_kmeans(d.Xtr, d.ytr, d.Xte, d.yte, d.labels, seed, scaled=True),
         "kmeans_joint_features": _joint_only(d.Xtr, d.ytr, d.Xte, d.yte, d.labels, d.names, ranking, seed),
-        "logistic_regression": _reference_logreg(d.Xtr, d.ytr, d.Xte, d.yte, d.labels),
-        "logistic_regression_selected": _reference_logreg(d.Xtr[:, idx], d.ytr, d.Xte[:, idx], d.yte, d.labels),
+        "logistic_regression": _supervised("logistic_regression", d.Xtr, d.ytr, d.Xte, d.yte, seed),
+        "logistic_regression_selected": _supervised(
+            "logistic_regression", d.Xtr[:, idx], d.ytr, d.Xte[:, idx], d.yte, seed),
+        "hist_gradient_boosting": _supervised("hist_gradient_boosting", d.Xtr, d.ytr, d.Xte, d.yte, seed),
         "paper_kmeans": PAPER_KMEANS,
         "semwal_2017_deep": SEMWAL_2017_DEEP,
     }
+    if task == "gait":  # what the COM height (the commanded hip height read back) does
+        Htr, Hte = F.com_height_matrix(d.split.train), F.com_height_matrix(d.split.test)
+        with_h = (np.c_[d.Xtr[:, idx], Htr], np.c_[d.Xte[:, idx], Hte])
+        out["kmeans_with_com_height"] = _reference_kmeans(*with_h[:1], d.ytr, with_h[1], d.yte, d.labels, seed,
+                                                          scaled=True)
+        out["kmeans_com_height_alone"] = _reference_kmeans(Htr, d.ytr, Hte, d.yte, d.labels, seed, scaled=True)
+    return out
+
+
+#: The training-set sizes of the learning curve, as fractions of the training split.
+CURVE_FRACTIONS: tuple[float, ...] = (0.25, 0.5, 0.75, 1.0)
+
+
+def _subset(y: np.ndarray, fraction: float) -> np.ndarray:
+    """The first ``fraction`` of each class's training rows (they are in seed order per class)."""
+    keep = []
+    for c in np.unique(y.astype(str)):
+        rows = np.flatnonzero(y.astype(str) == c)
+        keep.extend(rows[: max(1, int(np.ceil(fraction * len(rows))))])
+    return np.sort(np.asarray(keep, dtype=int))
+
+
+def learning_curve(d: _Data, ranking: str, seed: int, fractions=CURVE_FRACTIONS) -> list[dict]:
+    """Held-out accuracy of the whole pipeline (selection and K-means refitted) and of the
+    supervised ceilings, trained on growing shares of the training episodes."""
+    out = []
+    for f in fractions:
+        sub = _subset(d.ytr, f)
+        Xtr, ytr = d.Xtr[sub], d.ytr[sub]
+        labels = clustered_classes(ytr)
+        point: dict = {"n_train": int(len(sub)), "fraction": f}
+        if len(labels) >= 2:
+            _, idx, _ = choose_features(Xtr, ytr, labels, ranking, seed)
+            point["kmeans"] = _reference_kmeans(Xtr[:, idx], ytr, d.Xte[:, idx], d.yte, labels, seed,
+                                                scaled=True)["accuracy"]
+        else:
+            point["kmeans"] = None
+        for name in ("logistic_regression", "hist_gradient_boosting"):
+            point[name] = _supervised(name, Xtr, ytr, d.Xte, d.yte, seed)["accuracy"]
+        out.append(point)
+    return out
+
+
+LEARNING_CURVE_PNG = "learning_curve.png"
+
+
+def learning_curve_png(curve: list[dict], task: str, n_test: int) -> bytes:
+    """The learning curve as PNG bytes: accuracy against training episodes, the paper's and
+    Semwal et al.'s figures as lines."""
+    from pushlab.analysis.plotting import DPI, new_figure
+
+    fig = new_figure(5.0, 3.4)
+    ax = fig.add_subplot()
+    n = [p["n_train"] for p in curve]
+    for key, label, style in (
+        ("kmeans", "K-means (ANOVA-selected features)", "o-"),
+        ("logistic_regression", "logistic regression (supervised)", "s--"),
+        ("hist_gradient_boosting", "gradient boosting (supervised)", "^--"),
+    ):
+        ax.plot(n, [np.nan if p.get(key) is None else p[key] for p in curve], style, label=label)
+    ax.axhline(PAPER_KMEANS, color="grey", lw=0.8, ls=":", label="paper, K-means (60.3 %)")
+    ax.axhline(SEMWAL_2017_DEEP, color="black", lw=0.8, ls=":", label="Semwal et al. 2017 (89.3 %)")
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel(f"held-out accuracy (n = {n_test})")
+    ax.set_ylim(0.0, 1.02)
+    ax.set_title(f"{task}: learning curve")
+    ax.legend(fontsize=7, loc="lower right")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return buf.getvalue()
 
 
 def _metrics(d: _Data, held: dict, train_acc: float, rank: np.ndarray, sweep: list[dict], split_name: str,
@@ -213,6 +370,8 @@ def _meta(dataset: str | Path, test_dataset: str | Path | None, seed: int, t0: f
         "test_dataset_hash": dstore.dataset_hash(Path(test_dataset)) if test_dataset else None,
         "seed": seed,
         "train_seconds": round(time.perf_counter() - t0, 3),
+        # files in the datasets' trials/ folders that are not theirs: not read
+        "ignored_files": {str(p): dstore.foreign_files(Path(p)) for p in (dataset, test_dataset) if p},
     }
 
 
@@ -240,6 +399,23 @@ def _new_model(task: str, d: _Data, idx: np.ndarray, fit: tuple, dataset: str | 
     )
 
 
+def _one_thread(fn):
+    """Run ``fn`` with BLAS / OpenMP held to one thread: the data are small, and K-means' threads
+    spinning on a busy machine made each fit ten times slower."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        import sklearn.cluster  # noqa: F401  (loads the OpenMP runtime, so that the limit reaches it)
+        import sklearn.ensemble  # noqa: F401
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(1):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+@_one_thread
 def train(
     task: str,
     dataset: str | Path,
@@ -248,9 +424,11 @@ def train(
     ranking: str = "anova",
     seed: int = 0,
     figures: FigureWriter | None = None,
+    curve_png: str | Path | None = None,
 ) -> tuple[Model, Path | None]:
     """Train and evaluate one model; save it when ``models`` is given, with the figures that
-    ``figures`` writes (none without a writer)."""
+    ``figures`` writes (none without a writer) and the learning curve's PNG (also written to
+    ``curve_png`` when given)."""
     t0 = time.perf_counter()
     F.check_task(task)
     d = _load(task, dataset, test_dataset)
@@ -264,11 +442,17 @@ def train(
     held = scores(d.yte, pred["label"], pred["cluster"], Zte, d.every_class) | {"classes": d.every_class}
     split_name = "test_dataset" if test_dataset is not None else f"every {TEST_EVERY}th seed per class"
     model.metrics = _metrics(d, held, train_acc, rank, sweep, split_name, ranking)
-    model.metrics["references"] = _references(d, idx, ranking, seed)
+    model.metrics["selection"] = f"{ranking} (supervised: ranks and picks k with the training labels)"
+    model.metrics["references"] = _references(task, d, idx, ranking, seed)
+    model.metrics["learning_curve"] = learning_curve(d, ranking, seed)
     model.meta = _meta(dataset, test_dataset, seed, t0)
+    png = learning_curve_png(model.metrics["learning_curve"], task, len(d.split.test))
+    if curve_png is not None:
+        dstore.atomic_write_bytes(Path(curve_png), png)
     if store is None:
         return model, None
     staging = store.staging()
+    (staging / LEARNING_CURVE_PNG).write_bytes(png)
     if figures is not None:
         Ztr = (d.Xtr[:, idx] - mean) / scale
         tr_clusters = model.predict(d.Xtr)["cluster"]

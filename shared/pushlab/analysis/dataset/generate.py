@@ -33,6 +33,8 @@ def run_trial_dict(trial: dict[str, Any]) -> dict[str, Any]:
     return run_trial(Trial.from_dict(trial))
 
 
+#: The label columns the manifest counts.
+LABELS_COUNTED: tuple[str, ...] = ("gait", "push_level", "region", "strategy_need")
 #: How long a terminated worker gets before it is killed (s).
 TERMINATE_GRACE_S = 2.0
 
@@ -167,7 +169,7 @@ def generate(
         store.write_manifest(out, manifest)
         raise
     elapsed = time.perf_counter() - t0
-    rows_all = store.read_scalars(out)
+    rows_all = store.read_scalars(out, ("trial", *LABELS_COUNTED))
     manifest.update(
         status="complete",
         written=len(todo),
@@ -176,7 +178,7 @@ def generate(
         elapsed_s=round(elapsed, 3),
         trials_per_s=round(len(todo) / elapsed, 3) if todo and elapsed > 0 else None,
         dataset_hash=store.dataset_hash(out),
-        labels={c: store.label_counts(rows_all, c) for c in ("gait", "push_level", "region", "strategy_need")},
+        labels={c: store.label_counts(rows_all, c) for c in LABELS_COUNTED},
         runner=f"dask:{dask_scheduler}" if dask_scheduler else f"local:{max(workers, 1)}",
     )
     store.write_manifest(out, manifest)
