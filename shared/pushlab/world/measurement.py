@@ -1,5 +1,9 @@
 """What the plant measures of a sensed state: support polygons, the Fig. 1 region, ZMP and
-capture-point margins (``ZmpMeasurement``, the ``pushlab/<robot>/zmp`` message)."""
+capture-point margins (``ZmpMeasurement``, the ``pushlab/<robot>/zmp`` message).
+
+No controller reads these, so the world hands out a ``DeferredMeasurement``: the inputs taken
+now, the polygons and margins computed when a field is first read (for the episode's log, when
+the log is read; for the ``zmp`` message, when it is sent)."""
 
 from __future__ import annotations
 
@@ -63,4 +67,26 @@ def measure(
     )
 
 
-__all__ = ["ZmpMeasurement", "measure"]
+class DeferredMeasurement:
+    """``measure(*args)`` computed on first use; reads like the ``ZmpMeasurement`` it gives."""
+
+    __slots__ = ("_args", "_value")
+
+    def __init__(self, *args):
+        self._args = args
+        self._value: ZmpMeasurement | None = None
+
+    def resolve(self) -> ZmpMeasurement:
+        if self._value is None:
+            self._value = measure(*self._args)
+            self._args = ()
+        return self._value
+
+    def __getattr__(self, name: str):
+        return getattr(self.resolve(), name)
+
+    def to_dict(self) -> dict:
+        return self.resolve().to_dict()
+
+
+__all__ = ["DeferredMeasurement", "ZmpMeasurement", "measure"]

@@ -6,6 +6,10 @@ and returns what the robot's sensors read (``SensorReadings``, through ``pushlab
 ``truth()`` gives the simulator's exact state (``GroundTruth``) for logs and evaluation. Pushes
 are scheduled here and delivered by ``pushlab.world.push_delivery``; ``measure()`` gives the
 support polygon, region and margins (``pushlab.world.measurement``) of the plant's state.
+
+Hot path (every control tick): ``apply`` (slices into MuJoCo's arrays), ``advance`` (``mj_step``
+per physics step, the first without the position and velocity stages the last ``mj_forward``
+left), ``truth`` (contact forces summed from ``efc_force``) and ``sense``.
 """
 
 from __future__ import annotations
@@ -19,11 +23,14 @@ from pushlab import robot
 from pushlab.config import CONTACT_FRACTION, CONTROL_HZ, FALL_HEIGHT_M, GRAVITY, PHYSICS_HZ
 from pushlab.state import JointCommand, SensorReadings
 from pushlab.vocabulary import SensorProfile
-from pushlab.world.measurement import ZmpMeasurement, measure
+from pushlab.world.measurement import DeferredMeasurement
 from pushlab.world.push_delivery import PushDelivery
 from pushlab.world.pushes import PushRecord, PushSpec
-from pushlab.world.sensors import SensorSuite
+from pushlab.world.sensors import SensorSuite, index_span
 from pushlab.world.truth import GroundTruth
+
+#: Integrators whose step is ``mj_forward`` then ``mj_implicit`` (``World._step_skip``).
+_SKIP_INTEGRATORS = (mujoco.mjtIntegrator.mjINT_IMPLICIT, mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
 
 
 class World:
@@ -43,6 +50,11 @@ class World:
         self.servo = np.array([m.actuator(n + robot.SERVO_SUFFIX).id for n in robot.JOINT_NAMES])
         self.servo_act = m.actuator_actadr[self.servo]
         self.ff = np.array([m.actuator(n + robot.FF_SUFFIX).id for n in robot.JOINT_NAMES])
+        # the same indices as slices where they are contiguous (views: no gather, no scatter)
+        self._q, self._v = index_span(self.qadr), index_span(self.vadr)
+        self._servo, self._act, self._ff = index_span(self.servo), index_span(self.servo_act), index_span(self.ff)
+        self._pyramidal = m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+        self._first_step = self._step_skip if m.opt.integrator in _SKIP_INTEGRATORS else self._step_full
         self.trunk = m.body(robot.ROOT_BODY).id
         self.floor = m.geom(robot.FLOOR_GEOM).id
         self.sole_geom = {leg: m.geom(g).id for leg, g in robot.SOLE_GEOMS.items()}
@@ -50,12 +62,12 @@ class World:
         self.sole_site = {leg: m.site(s).id for leg, s in robot.SOLE_SITES.items()}
         self.sensors = SensorSuite(m, self.nstep, sensors)
         self.weight = self.geo.mass * GRAVITY
-        self._force6 = np.zeros(6)
         self.seq = 0
         self.delivery = PushDelivery(m, self.data)
         self._zmp_ref = [0.0, 0.0]
-        self._gains: tuple[np.ndarray, np.ndarray] | None = None
+        self._gains: tuple[list[float], list[float]] | None = None
         self._truth: GroundTruth | None = None
+        self._forwarded = False  # mj_forward has run on the current qpos / qvel
 
     # -- lifecycle -----------------------------------------------------------------------------
     def reset(self, initial, seed: int = 0) -> SensorReadings:
@@ -72,6 +84,7 @@ class World:
         self.delivery.reset(seed)
         self.seq = 0
         mujoco.mj_forward(m, d)
+        self._forwarded = True
         self._truth = None
         self.sensors.reset(d, seed)
         return self.sense()
@@ -89,16 +102,16 @@ class World:
     # -- actuation -----------------------------------------------------------------------------
     def apply(self, cmd: JointCommand) -> None:
         m, d = self.model, self.data
-        kp = np.asarray(cmd.kp, dtype=float)
-        kd = np.asarray(cmd.kd, dtype=float)
-        if self._gains is None or not (np.array_equal(kp, self._gains[0]) and np.array_equal(kd, self._gains[1])):
-            m.actuator_gainprm[self.servo, 0] = kp  # servo gains change rarely: write them only then
-            m.actuator_biasprm[self.servo, 1] = -kp
-            m.actuator_biasprm[self.servo, 2] = -kd
-            self._gains = (kp, kd)
-        d.act[self.servo_act] = cmd.q_des  # set point now; it integrates qd_des until the next tick
-        d.ctrl[self.servo] = cmd.qd_des
-        d.ctrl[self.ff] = np.asarray(cmd.tau_ff) + kd * np.asarray(cmd.qd_des)
+        kp, kd = cmd.kp, cmd.kd
+        if self._gains is None or kp != self._gains[0] or kd != self._gains[1]:
+            kp_a = np.asarray(kp, dtype=float)  # servo gains change rarely: write them only then
+            m.actuator_gainprm[self.servo, 0] = kp_a
+            m.actuator_biasprm[self.servo, 1] = -kp_a
+            m.actuator_biasprm[self.servo, 2] = -np.asarray(kd, dtype=float)
+            self._gains = (list(kp), list(kd))
+        d.act[self._act] = cmd.q_des  # set point now; it integrates qd_des until the next tick
+        d.ctrl[self._servo] = cmd.qd_des
+        d.ctrl[self._ff] = [t + k * v for t, k, v in zip(cmd.tau_ff, kd, cmd.qd_des, strict=True)]
         self._zmp_ref = list(cmd.zmp_ref)
 
     def step(self, cmd: JointCommand) -> SensorReadings:
@@ -115,19 +128,37 @@ class World:
         the states at t0 + 1 .. t0 + n physics steps (t0's own sample closed the previous tick)."""
         m, d = self.model, self.data
         self.apply(cmd)
+        active = self.delivery.active
         self.delivery.start()
-        for i in range(self.nstep):
-            if i > 0:
-                self.sensors.capture_joints(d)
+        if self._forwarded and self.delivery.active is active:  # no push moved the ball
+            self._first_step()
+        else:
             mujoco.mj_step(m, d)
-            if i > 0:
-                self.sensors.capture(d, joints=False)
+        for _ in range(1, self.nstep):
+            self.sensors.capture_joints(d)
+            mujoco.mj_step(m, d)
+            self.sensors.capture(d, joints=False)
         self.delivery.update()
         mujoco.mj_forward(m, d)
+        self._forwarded = True
         self.sensors.capture(d)
         self.sensors.end_tick()
         self.seq += 1
         self._truth = None
+
+    def _step_full(self) -> None:
+        mujoco.mj_step(self.model, self.data)
+
+    def _step_skip(self) -> None:
+        """``mj_step`` after an ``mj_forward`` of the same qpos and qvel: the position and velocity
+        stages (and their sensors) are still valid, so only actuation onwards is computed (the
+        command changed it); the same numbers as ``mj_step``, bit for bit."""
+        m, d = self.model, self.data
+        mujoco.mj_checkPos(m, d)
+        mujoco.mj_checkVel(m, d)
+        mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
+        mujoco.mj_checkAcc(m, d)
+        mujoco.mj_implicit(m, d)
 
     # -- pushes --------------------------------------------------------------------------------
     def schedule_push(self, spec: PushSpec) -> None:
@@ -146,31 +177,7 @@ class World:
     # -- sensing and measuring -----------------------------------------------------------------
     def _contact_forces(self):
         """Per-leg normal force and the centre of pressure of all sole-floor contacts."""
-        m, d = self.model, self.data
-        force = {leg: 0.0 for leg in robot.LEGS}
-        leg_moment = {leg: np.zeros(2) for leg in robot.LEGS}
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            if g1 == self.floor:
-                leg = self.geom_leg.get(g2)
-            elif g2 == self.floor:
-                leg = self.geom_leg.get(g1)
-            else:
-                continue
-            if leg is None:
-                continue
-            mujoco.mj_contactForce(m, d, i, self._force6)
-            fn = float(self._force6[0])
-            if fn <= 0.0:
-                continue
-            force[leg] += fn
-            leg_moment[leg] += fn * c.pos[:2]
-        left, right = robot.LEGS
-        total = force[left] + force[right]
-        zmp = (leg_moment[left] + leg_moment[right]) / total if total > 1e-6 else None
-        cop = {leg: leg_moment[leg] / force[leg] if force[leg] > 1e-6 else None for leg in force}
-        return force, zmp, cop
+        return sole_contact_forces(self.data, self.floor, self.geom_leg, self._pyramidal)
 
     def sense(self) -> SensorReadings:
         """What the robot's sensors have delivered by now (each channel with its latency)."""
@@ -195,8 +202,8 @@ class World:
         return GroundTruth(
             seq=self.seq,
             t=float(d.time),
-            q=d.qpos[self.qadr].tolist(),
-            qd=d.qvel[self.vadr].tolist(),
+            q=d.qpos[self._q].tolist(),
+            qd=d.qvel[self._v].tolist(),
             base_pos=d.qpos[0:3].tolist(),
             base_quat=d.qpos[3:7].tolist(),
             base_linvel=d.qvel[0:3].tolist(),
@@ -206,8 +213,8 @@ class World:
             foot_force=[force[leg] for leg in robot.LEGS],
             foot_pos=feet_pos,
             foot_yaw=feet_yaw,
-            zmp=None if zmp is None else zmp.tolist(),
-            foot_cop=[None if cop[leg] is None else cop[leg].tolist() for leg in robot.LEGS],
+            zmp=zmp,
+            foot_cop=[cop[leg] for leg in robot.LEGS],
         )
 
     def soles_in_contact(self) -> list[tuple[np.ndarray, float]]:
@@ -220,20 +227,21 @@ class World:
                 out.append((d.site_xpos[sid].copy(), math.atan2(d.site_xmat[sid][3], d.site_xmat[sid][0])))
         return out
 
-    def measure(self) -> ZmpMeasurement:
-        """Support polygon, region and margins of the plant's current state."""
+    def measure(self) -> DeferredMeasurement:
+        """Support polygon, region and margins of the plant's current state (a ``ZmpMeasurement``
+        computed when first read: the inputs are copied now)."""
         self.truth()
         g = self.geo
         soles = self.soles_in_contact()
         zmp = None if self._last_zmp is None else (float(self._last_zmp[0]), float(self._last_zmp[1]))
         d = self.data
         contact = [bool(self._last_force[leg] > CONTACT_FRACTION * self.weight) for leg in robot.LEGS]
-        return measure(
+        return DeferredMeasurement(
             soles,
             zmp,
             self._zmp_ref,
-            d.subtree_com[self.trunk],
-            d.subtree_linvel[self.trunk],
+            d.subtree_com[self.trunk].tolist(),
+            d.subtree_linvel[self.trunk].tolist(),
             contact,
             g.sole_half_length,
             g.sole_half_width,
@@ -245,3 +253,40 @@ class World:
             self.model.body(i).name: (d.xpos[i].tolist(), d.xquat[i].tolist())
             for i in range(1, self.model.nbody)
         }
+
+
+def sole_contact_forces(d: mujoco.MjData, floor: int, geom_leg: dict[int, str], pyramidal: bool):
+    """(normal force per leg, ZMP [x, y] or None, each leg's CoP or None) of the sole-floor contacts.
+
+    Hot path (every tick). A contact's normal force is what ``mj_contactForce`` gives, summed the
+    same way from ``efc_force`` (a pyramidal cone's edges in order), for all contacts in one pass."""
+    left, right = robot.LEGS
+    force = {left: 0.0, right: 0.0}
+    moment = {left: [0.0, 0.0], right: [0.0, 0.0]}
+    n = d.ncon
+    if n:
+        con = d.contact
+        efc = d.efc_force.tolist()
+        rows = zip(con.geom1[:n].tolist(), con.geom2[:n].tolist(), con.efc_address[:n].tolist(),
+                   con.dim[:n].tolist(), con.pos[:n, :2].tolist(), strict=True)
+        for g1, g2, adr, dim, pos in rows:
+            leg = geom_leg.get(g2) if g1 == floor else geom_leg.get(g1) if g2 == floor else None
+            if leg is None or adr < 0:
+                continue
+            if pyramidal and dim > 1:
+                fn = 0.0
+                for i in range(adr, adr + 2 * (dim - 1)):
+                    fn += efc[i]
+            else:
+                fn = efc[adr]
+            if fn <= 0.0:
+                continue
+            force[leg] += fn
+            mo = moment[leg]
+            mo[0] += fn * pos[0]
+            mo[1] += fn * pos[1]
+    total = force[left] + force[right]
+    ml, mr = moment[left], moment[right]
+    zmp = [(ml[0] + mr[0]) / total, (ml[1] + mr[1]) / total] if total > 1e-6 else None
+    cop = {leg: [moment[leg][0] / f, moment[leg][1] / f] if f > 1e-6 else None for leg, f in force.items()}
+    return force, zmp, cop

@@ -20,6 +20,9 @@ Figures of the ``realistic`` profile (``../shared/control-notes.md`` has the sou
   1 ms latency;
 - ankle 6-axis force/torque, ATI Mini58 SI-1400-60 class (a Mini45 saturates at our 30 N m):
   0.6 N (x, y), 1 N (z), 0.015 N m per sample, zeroed at start (no offset); 2 ms latency.
+
+Hot path: ``capture_joints`` / ``capture`` at every physics step (slices of MuJoCo's arrays),
+``end_tick`` and ``readings`` once per control tick.
 """
 
 from __future__ import annotations
@@ -75,6 +78,15 @@ _Q, _QD = slice(18, 18 + robot.NUM_JOINTS), slice(18 + robot.NUM_JOINTS, 18 + 2 
 _WIDTH = 18 + 2 * robot.NUM_JOINTS
 
 
+def index_span(idx) -> slice | np.ndarray:
+    """``slice(a, b)`` when the indices are ``a, a + 1, ..., b - 1`` (indexing by it gives a view
+    and writes through it cost no scatter), else the indices themselves."""
+    idx = np.asarray(idx, dtype=int).ravel()
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
+
+
 class SensorSuite:
     """The sensors of one world: raw samples in, delayed noisy readings out."""
 
@@ -92,6 +104,7 @@ class SensorSuite:
             robot.ANKLE_FORCE_SENSORS[right], robot.ANKLE_TORQUE_SENSORS[right])])
         self.qadr = np.array([model.joint(n).qposadr[0] for n in robot.JOINT_NAMES])
         self.vadr = np.array([model.joint(n).dofadr[0] for n in robot.JOINT_NAMES])
+        self._sensors, self._q, self._v = index_span(self._sensor_idx), index_span(self.qadr), index_span(self.vadr)
         fig = self.fig
         self._keep = max(fig.imu_delay + self.n, fig.encoder_delay + 1, fig.ft_delay + 1)
         self._raw = np.zeros((self.n, _WIDTH))
@@ -117,20 +130,20 @@ class SensorSuite:
         if self._quantum:
             row[_Q] = np.round(row[_Q] / self._quantum) * self._quantum
         self._q_prev = row[_Q].copy()
-        self._vel = np.zeros(robot.NUM_JOINTS)  # the drives' velocity filter starts at rest
+        self._vel = [0.0] * robot.NUM_JOINTS  # the drives' velocity filter starts at rest
         row[_QD] = 0.0 if fig.velocity_cutoff_hz > 0.0 else row[_QD]
         self._history = np.tile(row, (self._keep, 1))
 
     def _sample_into(self, row: np.ndarray, data: mujoco.MjData) -> None:
-        row[0:18] = data.sensordata[self._sensor_idx]
-        row[_Q] = data.qpos[self.qadr]
-        row[_QD] = data.qvel[self.vadr]
+        row[0:18] = data.sensordata[self._sensors]
+        row[_Q] = data.qpos[self._q]
+        row[_QD] = data.qvel[self._v]
 
     def capture_joints(self, data: mujoco.MjData) -> None:
         """The joint state of the next sample (``mj_step`` moves qpos past its sensor values)."""
         raw = self._raw[self._i]
-        raw[_Q] = data.qpos[self.qadr]
-        raw[_QD] = data.qvel[self.vadr]
+        raw[_Q] = data.qpos[self._q]
+        raw[_QD] = data.qvel[self._v]
 
     def capture(self, data: mujoco.MjData, joints: bool = True) -> None:
         """Store the exact sensor values of one physics step (``n`` per control tick); with
@@ -138,10 +151,10 @@ class SensorSuite:
         if self._i >= self.n:
             raise RuntimeError(f"more than {self.n} samples in one control tick")
         raw = self._raw[self._i]
-        raw[0:18] = data.sensordata[self._sensor_idx]
+        raw[0:18] = data.sensordata[self._sensors]
         if joints:
-            raw[_Q] = data.qpos[self.qadr]
-            raw[_QD] = data.qvel[self.vadr]
+            raw[_Q] = data.qpos[self._q]
+            raw[_QD] = data.qvel[self._v]
         self._i += 1
 
     def end_tick(self) -> None:
@@ -163,14 +176,16 @@ class SensorSuite:
         block[:, 6:18] += noise[:, 12:24]
         if self._quantum:
             block[:, _Q] = np.round(block[:, _Q] * (1.0 / self._quantum)) * self._quantum
-        if fig.velocity_cutoff_hz > 0.0:
-            q_prev, vel, a = self._q_prev, self._vel, self._lp_gain
-            for row in block:  # differentiate the encoders, then the drives' first-order low-pass
-                q = row[_Q]
-                vel += a * ((q - q_prev) * PHYSICS_HZ - vel)
-                row[_QD] = vel
-                q_prev = q
-            self._q_prev = q_prev.copy()
+        if fig.velocity_cutoff_hz > 0.0:  # differentiate the encoders, then the drives' first-order low-pass
+            q = block[:, _Q]
+            rate = ((q - np.vstack((self._q_prev, q[:-1]))) * PHYSICS_HZ).tolist()
+            vel, a, out = self._vel, self._lp_gain, []
+            for r in rate:  # the filter's recursion in floats (numpy's element-wise ops, in the same order)
+                vel = [v + a * (x - v) for v, x in zip(vel, r, strict=True)]
+                out.append(vel)
+            block[:, _QD] = out
+            self._vel = vel
+            self._q_prev = q[-1].copy()
 
     # -- what the controller receives ----------------------------------------------------------
     def readings(self, seq: int, t: float) -> SensorReadings:
