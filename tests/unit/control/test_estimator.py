@@ -235,3 +235,16 @@ def test_the_import_linter_contract_says_the_same():
                 and set(FORBIDDEN) <= set(c["forbidden_modules"])]
     assert boundary, "no import-linter contract keeps pushlab.control away from the plant and the evaluation"
     assert "pushlab.state" in boundary[0]["source_modules"]
+
+
+def test_the_attitude_filters_tick_update_is_its_sample_updates_summed_in_order():
+    rng = np.random.default_rng(5)
+    a, b = AttitudeFilter(np.array([1.0, 0.0, 0.0, 0.0]), 1e-3), AttitudeFilter(np.array([1.0, 0.0, 0.0, 0.0]), 1e-3)
+    for _ in range(50):
+        gyro = rng.normal(0.0, 0.2, (5, 3)).tolist()
+        accel = (np.array([0.0, 0.0, GRAVITY]) + rng.normal(0.0, 0.5, (5, 3))).tolist()
+        total = np.zeros(3)
+        for g, f in zip(gyro, accel, strict=True):
+            total += a.update(g, f)
+        assert b.update_all(gyro, accel) == total.tolist()
+        assert np.array_equal(a.quat, b.quat) and np.array_equal(a.bias, b.bias) and a.omega_xyz == b.omega_xyz

@@ -28,16 +28,26 @@ ACCEL_GATE = 1.0
 class AttitudeFilter:
     """Orientation of the trunk (world <- IMU) and the gyro bias it has learnt.
 
-    Plain floats and MuJoCo's quaternion routines: it runs at every IMU sample."""
+    Hot path (every IMU sample, five a control tick): plain floats and MuJoCo's quaternion
+    routines; ``update_all`` takes a tick's samples in one call."""
 
     def __init__(self, quat, dt: float):
         self.quat = np.asarray(quat, dtype=float).copy()
-        self.bias = np.zeros(3)
+        self._bias = [0.0, 0.0, 0.0]
         self.dt = dt
-        self.omega = np.zeros(3)  # the last bias-corrected angular velocity, IMU frame
+        self.omega_xyz = (0.0, 0.0, 0.0)  # the last bias-corrected angular velocity, IMU frame (floats)
         self._mat = np.empty(9)
         self._vec = np.empty(3)
         self._acc = np.empty(3)
+
+    @property
+    def bias(self) -> np.ndarray:
+        return np.array(self._bias)
+
+    @property
+    def omega(self) -> np.ndarray:
+        """The last bias-corrected angular velocity, IMU frame."""
+        return np.array(self.omega_xyz)
 
     @property
     def rotation(self) -> np.ndarray:
@@ -48,13 +58,13 @@ class AttitudeFilter:
         """One IMU sample: gyro (rad/s) and accelerometer (m/s^2), both in the IMU frame.
 
         Returns the specific force in the world frame at the updated orientation."""
-        b = self.bias
+        b = self._bias
         wx, wy, wz = gyro[0] - b[0], gyro[1] - b[1], gyro[2] - b[2]
-        self.omega = np.array((wx, wy, wz))
+        self.omega_xyz = (wx, wy, wz)  # before the tilt correction
         fx, fy, fz = accel[0], accel[1], accel[2]
         norm = math.sqrt(fx * fx + fy * fy + fz * fz)
         if abs(norm - GRAVITY) < ACCEL_GATE:
-            qw, qx, qy, qz = self.quat
+            qw, qx, qy, qz = self.quat.tolist()
             ux, uy, uz = 2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
             fx, fy, fz = fx / norm, fy / norm, fz / norm
             ex, ey, ez = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux  # measured up x estimated up
@@ -70,3 +80,12 @@ class AttitudeFilter:
         v[0], v[1], v[2] = accel[0], accel[1], accel[2]
         mujoco.mju_rotVecQuat(self._acc, v, self.quat)
         return self._acc
+
+    def update_all(self, gyro, accel) -> list[float]:
+        """``update`` for each sample in turn; the sum of the world specific forces they return,
+        added in sample order from zero (floats)."""
+        sx = sy = sz = 0.0
+        for g, f in zip(gyro, accel, strict=True):
+            ax, ay, az = self.update(g, f).tolist()
+            sx, sy, sz = sx + ax, sy + ay, sz + az
+        return [sx, sy, sz]

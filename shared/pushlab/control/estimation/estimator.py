@@ -12,11 +12,13 @@
 The world frame is the estimator's own: it starts with the feet's midpoint at the origin and
 zero yaw, and position and yaw drift in it as they do on a real robot (neither is observable from
 these sensors). The walk is planned in that frame and re-anchored where the feet land.
+
+Hot path (every control tick): element-wise work on 3-vectors in floats, rotations and the
+filter's matrices in numpy (the same numpy calls as ever, so the same bits).
 """
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,7 +37,7 @@ from pushlab.state import SensorReadings
 ACCEL_WINDOW_SAMPLES = 10
 #: A loaded foot's kinematics are fully trusted from this normal force up (N).
 FULL_TRUST_N = 150.0
-_GRAVITY = np.array([0.0, 0.0, -GRAVITY])
+_GRAVITY = (0.0, 0.0, -GRAVITY)
 
 
 @dataclass
@@ -78,7 +80,7 @@ class StateEstimator:
         self.contacts = [ContactDetector(control_dt) for _ in robot.LEGS]
         self.attitude = AttitudeFilter(np.array([1.0, 0.0, 0.0, 0.0]), 1.0 / PHYSICS_HZ)
         self.odometry: LegOdometry | None = None
-        self._recent_accel: deque[np.ndarray] = deque(maxlen=ACCEL_WINDOW_SAMPLES)
+        self._recent_accel = np.empty((0, 3))  # the latest ACCEL_WINDOW_SAMPLES samples, oldest first
 
     def update(self, r: SensorReadings) -> Estimate:
         accel = np.asarray(r.accel, dtype=float)
@@ -86,9 +88,9 @@ class StateEstimator:
         acc_world = np.zeros(3)
         first = self.odometry is None
         if not first:  # the first readings are the initial pose itself
-            for g, f in zip(r.gyro, r.accel, strict=True):
-                acc_world += self.attitude.update(g, f)
-            acc_world = acc_world / len(accel) + _GRAVITY
+            n = len(accel)
+            sx, sy, sz = self.attitude.update_all(r.gyro, r.accel)
+            acc_world = np.array((sx / n + _GRAVITY[0], sy / n + _GRAVITY[1], sz / n + _GRAVITY[2]))
         rot = self.attitude.rotation
         omega_world = rot @ self.attitude.omega
         forces, cops, feet_rot = self._feet(r, rot)
@@ -101,9 +103,9 @@ class StateEstimator:
         if not first:
             odo.predict(acc_world, self.dt, trust)
         odo.correct(rel_pos, rel_vel, trust)
-        self._recent_accel.extend(accel)
-        mean_accel = np.mean(self._recent_accel, axis=0)
-        return self._estimate(r, rot, omega_world, mean_accel, normal, cops, feet_rot, contact)
+        self._recent_accel = np.concatenate((self._recent_accel, accel))[-ACCEL_WINDOW_SAMPLES:]
+        mean_accel = np.add.reduce(self._recent_accel, axis=0) / len(self._recent_accel)  # np.mean's own steps
+        return self._estimate(r, rot, omega_world, mean_accel, normal, cops, feet_rot, contact, rel_pos)
 
     def _feet(self, r: SensorReadings, rot: np.ndarray):
         forces, cops, feet_rot = [], [], []
@@ -117,7 +119,7 @@ class StateEstimator:
 
     def _legs_world(self, rot: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Each sole from the trunk, and its velocity relative to the trunk, in world axes."""
-        omega = self.attitude.omega
+        omega = self.attitude.omega_xyz
         rel_pos, rel_vel = [], []
         for leg in robot.LEGS:
             k = self.kin.legs[leg]
@@ -133,15 +135,15 @@ class StateEstimator:
             self.odometry = LegOdometry(base, [base + p for p in rel_pos])
         return self.odometry
 
-    def _estimate(self, r, rot, omega_world, accel, normal, cops, feet_rot, contact) -> Estimate:
+    def _estimate(self, r, rot, omega_world, accel, normal, cops, feet_rot, contact, rel_pos) -> Estimate:
         p, v = self.odometry.pos.copy(), self.odometry.vel.copy()
         att = self.attitude
         com = p + rot @ self.kin.com
-        com_vel = v + rot @ (cross(att.omega, self.kin.com) + self.kin.com_vel)
+        com_vel = v + rot @ (cross(att.omega_xyz, self.kin.com) + self.kin.com_vel)
         foot_pos, foot_cop = [], []
         for i, leg in enumerate(robot.LEGS):
             k = self.kin.legs[leg]
-            foot_pos.append(p + rot @ k.sole)
+            foot_pos.append(p + rel_pos[i])  # rel_pos[i] is rot @ k.sole
             cop = cops[i]
             foot_cop.append(None if cop is None else (p + rot @ k.ankle + feet_rot[i] @ cop)[:2])
         loaded = [(f, c) for f, c in zip(normal, foot_cop, strict=True) if c is not None]

@@ -7,6 +7,10 @@ world acceleration ``R f + g``; each tick, for each foot ``i`` with the sole at 
 trunk (kinematics): ``p - p_i = -R r_i``, ``v = -R (omega x r_i + r_i')`` and ``p_i,z = 0`` (flat
 ground). A foot's measurements and its stay-put prior are trusted by ``trust`` in [0, 1] (0 in
 the air): the velocity and height terms then fade out and the foot follows the leg.
+
+Hot path (every control tick): the filter's products are numpy's (BLAS) as written; the linear
+solve calls numpy's LAPACK ``gesv`` gufunc directly (``np.linalg.solve``'s own, without its
+argument checks), the measurement matrix and its noise are cached per set of loaded feet.
 """
 
 from __future__ import annotations
@@ -14,6 +18,14 @@ from __future__ import annotations
 from functools import cache
 
 import numpy as np
+
+try:  # the gufunc ``np.linalg.solve`` calls: the same LAPACK call without the wrapper's checks
+    from numpy.linalg import _umath_linalg
+
+    def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return _umath_linalg.solve(a, b, signature="dd->d")
+except ImportError:  # pragma: no cover - another numpy's layout
+    _solve = np.linalg.solve
 
 #: Noise figures (SI, per second where a rate): the filter's tuning.
 ACCEL_NOISE = 0.2  # m/s^2 / sqrt(Hz): the IMU's noise plus what the model leaves out (lever arm)
@@ -60,52 +72,51 @@ class LegOdometry:
         x[3:6] += accel_world * dt
         A = _transition(dt)
         P = A @ P @ A.T
-        q = np.empty(12)
-        q[0:3] = POS_PROCESS**2 * dt
-        q[3:6] = ACCEL_NOISE**2 * dt
-        for i, k in enumerate(trust):
+        q = [POS_PROCESS**2 * dt] * 3 + [ACCEL_NOISE**2 * dt] * 3
+        for k in trust:
             foot = FOOT_PROCESS**2 * (1.0 + DISTRUST * (1.0 - k)) if k > 0.0 else FOOT_AIR_PROCESS**2
-            q[6 + 3 * i : 9 + 3 * i] = foot * dt
-        P[np.diag_indices(12)] += q
+            q += [foot * dt] * 3
+        P.reshape(-1)[:: len(x) + 1] += q  # the diagonal
         self.P = P
 
     def correct(self, rel_pos: list[np.ndarray], rel_vel: list[np.ndarray], trust: list[float]) -> None:
         """Fuse the legs: ``rel_pos[i] = R r_i`` and ``rel_vel[i] = R (omega x r_i + r_i')`` (world).
 
         A foot in the air (trust 0) gives only its position relative to the trunk."""
-        v = self.x[3:6]
-        loaded = tuple(k > 0.0 and _agrees(-rel_vel[i], v) for i, k in enumerate(trust))
+        vx, vy, vz = self.x[3:6].tolist()
+        loaded = tuple(k > 0.0 and _agrees(rel_vel[i], vx, vy, vz) for i, k in enumerate(trust))
         H = _measurement_matrix(loaded)
         z, r = [], []
         for i in range(len(trust)):
-            z.append(-rel_pos[i])
-            r.append(_POS_R)
+            z += (-rel_pos[i]).tolist()
+            r += _POS_R
             if loaded[i]:
                 scale = 1.0 + DISTRUST * (1.0 - trust[i])
-                z.append(-rel_vel[i])
-                z.append(_ZERO)
-                r.append(_VEL_HEIGHT_R * scale)
-        z, r = np.concatenate(z), np.concatenate(r)
+                z += (-rel_vel[i]).tolist()
+                z.append(0.0)
+                r += [n * scale for n in _VEL_HEIGHT_R]
+        z = np.array(z)
         P = self.P
         S = H @ P @ H.T
-        S[np.diag_indices(len(r))] += r
-        K = np.linalg.solve(S, H @ P).T
+        S.reshape(-1)[:: len(r) + 1] += r  # the diagonal
+        K = _solve(S, H @ P).T
         self.x = self.x + K @ (z - H @ self.x)
         ikh = _I12 - K @ H
         self.P = ikh @ P @ ikh.T + (K * r) @ K.T
 
 
-def _agrees(measured: np.ndarray, predicted: np.ndarray) -> bool:
-    """The innovation gate: a leg whose velocity disagrees with the prediction by more than
-    ``SLIP_GATE_MPS`` is slipping, bouncing or landing, and is not a stance leg this tick."""
-    d = measured - predicted
-    return float(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) <= SLIP_GATE_MPS * SLIP_GATE_MPS
+def _agrees(rel_vel: np.ndarray, vx: float, vy: float, vz: float) -> bool:
+    """The innovation gate: a leg whose velocity ``-rel_vel`` disagrees with the predicted
+    ``(vx, vy, vz)`` by more than ``SLIP_GATE_MPS`` is slipping, bouncing or landing, and is not
+    a stance leg this tick."""
+    mx, my, mz = rel_vel.tolist()
+    dx, dy, dz = -mx - vx, -my - vy, -mz - vz
+    return dx * dx + dy * dy + dz * dz <= SLIP_GATE_MPS * SLIP_GATE_MPS
 
 
 _I12 = np.eye(12)
-_ZERO = np.zeros(1)
-_POS_R = np.full(3, KIN_POS_NOISE**2)
-_VEL_HEIGHT_R = np.array([KIN_VEL_NOISE**2] * 3 + [HEIGHT_NOISE**2])
+_POS_R = [KIN_POS_NOISE**2] * 3
+_VEL_HEIGHT_R = [KIN_VEL_NOISE**2] * 3 + [HEIGHT_NOISE**2]
 
 
 @cache

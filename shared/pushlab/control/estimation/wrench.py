@@ -36,14 +36,15 @@ def foot_model() -> FootModel:
 
 
 def ground_reaction(foot: FootModel, force, torque, foot_to_world: np.ndarray):
-    """(world force (3,), CoP in the foot frame on the sole plane (3,) or None)."""
-    g_foot = foot_to_world.T @ np.array([0.0, 0.0, -GRAVITY * foot.mass])
-    f = -np.asarray(force, dtype=float) - g_foot
-    c = foot.com
-    moment = -np.asarray(torque, dtype=float) - np.array(
-        (c[1] * g_foot[2] - c[2] * g_foot[1], c[2] * g_foot[0] - c[0] * g_foot[2], c[0] * g_foot[1] - c[1] * g_foot[0]))
-    world = foot_to_world @ f
-    if world[2] < MIN_COP_FORCE_N or f[2] <= 0.0:
+    """(world force (3,), CoP in the foot frame on the sole plane (3,) or None).
+
+    Hot path (two feet a control tick): the element-wise parts in floats, the rotations in numpy."""
+    gx, gy, gz = (foot_to_world.T @ np.array([0.0, 0.0, -GRAVITY * foot.mass])).tolist()
+    fx, fy, fz = -force[0] - gx, -force[1] - gy, -force[2] - gz
+    cx, cy, cz = foot.com.tolist()
+    mx, my = -torque[0] - (cy * gz - cz * gy), -torque[1] - (cz * gx - cx * gz)
+    world = foot_to_world @ np.array((fx, fy, fz))
+    if world[2] < MIN_COP_FORCE_N or fz <= 0.0:
         return world, None
-    cop = np.array([-(moment[1] + foot.depth * f[0]) / f[2], (moment[0] - foot.depth * f[1]) / f[2], -foot.depth])
+    cop = np.array([-(my + foot.depth * fx) / fz, (mx - foot.depth * fy) / fz, -foot.depth])
     return world, cop
