@@ -73,3 +73,40 @@ def leg_ik(
     roll = math.atan2(rem[2, 1], -rem[0, 1] * math.sin(yaw) + rem[1, 1] * math.cos(yaw))
     pitch = math.atan2(-rem[2, 0], rem[2, 2])
     return np.array([yaw, roll, pitch, knee, ankle_pitch, ankle_roll])
+
+
+def leg_ik_level(hip, ankle, thigh: float, shank: float, clamp: bool = False) -> np.ndarray:
+    """``leg_ik`` for an upright trunk and a level foot (both rotations the identity), in floats.
+
+    Hot path (two legs a control tick). The same numbers as ``leg_ik(hip, I, ankle, I, ...)``
+    bit for bit: with identity rotations every element of its matrix products has at most one
+    nonzero term, and numpy's products add their terms to +0.0, so each element here is that
+    one term ``+ 0.0`` (which turns a -0.0 into +0.0 as numpy does).
+    """
+    hx, hy, hz = _floats3(hip)
+    ax, ay, az = _floats3(ankle)
+    r0, r1, r2 = (hx - ax) + 0.0, (hy - ay) + 0.0, (hz - az) + 0.0  # I.T @ (hip - ankle)
+    c = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    cos_knee = (c * c - thigh * thigh - shank * shank) / (2.0 * thigh * shank)
+    if cos_knee > 1.0:
+        if not clamp and cos_knee > 1.0 + 1e-12:
+            raise UnreachableError(f"ankle is {c:.4f} m from the hip; the leg reaches {thigh + shank:.4f} m")
+        cos_knee = 1.0
+    knee = math.acos(max(-1.0, cos_knee))
+    alpha = math.asin(min(1.0, thigh * math.sin(math.pi - knee) / c))
+    ankle_roll = math.atan2(r1, r2)
+    ankle_pitch = -math.atan2(r0, math.copysign(math.hypot(r1, r2), r2)) - alpha
+    # rem = I.T @ I @ rot_x(-ankle_roll) @ rot_y(-ankle_pitch - knee), element by element
+    a, b = -ankle_roll, -ankle_pitch - knee
+    cx, sx, cy, sy = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+    rem01, rem11 = 0.0, cx + 0.0
+    rem20, rem21, rem22 = cx * -sy + 0.0, (sx + 0.0) + 0.0, cx * cy + 0.0
+    yaw = math.atan2(-rem01, rem11)
+    roll = math.atan2(rem21, -rem01 * math.sin(yaw) + rem11 * math.cos(yaw))
+    pitch = math.atan2(-rem20, rem22)
+    return np.array([yaw, roll, pitch, knee, ankle_pitch, ankle_roll])
+
+
+def _floats3(v) -> tuple[float, float, float]:
+    x, y, z = v.tolist() if isinstance(v, np.ndarray) else v
+    return x, y, z

@@ -1,5 +1,8 @@
 """The commanded posture: closed-form leg IK for soles below the trunk, and the robot's own
-model evaluated at that posture (its COM and the gravity-compensating joint torques)."""
+model evaluated at that posture (its COM and the gravity-compensating joint torques).
+
+Hot path (every control tick): ``LegIK.solve`` (plain floats), ``PostureModel.com`` and
+``gravity_torques`` (MuJoCo, and numpy's LAPACK solve called without its wrapper)."""
 
 from __future__ import annotations
 
@@ -9,12 +12,27 @@ import mujoco
 import numpy as np
 
 from pushlab import robot
-from pushlab.control.kinematics import leg_ik
+from pushlab.control.kinematics import leg_ik_level
 from pushlab.vocabulary import Support
 
 LEG_SLICE = {"left": slice(0, 6), "right": slice(6, 12)}
 HIP_YAW, HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 0, 1, 2, 4, 5  # offsets inside a leg's slice
 EYE3 = np.eye(3)
+
+try:  # the gufunc ``np.linalg.solve`` calls for a vector: the same LAPACK call without the wrapper's checks
+    from numpy.linalg import _umath_linalg
+
+    def _solve_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return _umath_linalg.solve1(a, b, signature="dd->d")
+except ImportError:  # pragma: no cover - another numpy's layout
+    _solve_vector = np.linalg.solve
+
+
+def _span(idx: np.ndarray) -> slice | np.ndarray:
+    """A slice for contiguous indices (a view), else the indices."""
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
 
 
 @dataclass
@@ -40,10 +58,15 @@ class LegIK:
         return q
 
     def leg(self, leg: str, base: np.ndarray, sole: np.ndarray) -> np.ndarray:
+        """``leg_ik`` of the hip ``base + (0, +-hip_offset_y, 0)`` and the ankle above the sole
+        centre, trunk and foot level (in floats: ``leg_ik_level``)."""
         side = 1.0 if leg == "left" else -1.0
-        hip = base + EYE3 @ np.array([0.0, side * self.geo.hip_offset_y, 0.0])
-        ankle = sole - self.sole_offset
-        return leg_ik(hip, EYE3, ankle, EYE3, self.geo.thigh, self.geo.shank, clamp=True)
+        bx, by, bz = base.tolist() if isinstance(base, np.ndarray) else base
+        sx, sy, sz = sole.tolist() if isinstance(sole, np.ndarray) else sole
+        ox, oy, oz = self.sole_offset.tolist()
+        hip = (bx + 0.0, by + (side * self.geo.hip_offset_y + 0.0), bz + 0.0)  # base + I @ offset
+        ankle = (sx - ox, sy - oy, sz - oz)
+        return leg_ik_level(hip, ankle, self.geo.thigh, self.geo.shank, clamp=True)
 
 
 class PostureModel:
@@ -59,6 +82,7 @@ class PostureModel:
         self.trunk = m.body(robot.ROOT_BODY).id
         self.qadr = np.array([m.joint(n).qposadr[0] for n in robot.JOINT_NAMES])
         self.vadr = np.array([m.joint(n).dofadr[0] for n in robot.JOINT_NAMES])
+        self._q, self._v = _span(self.qadr), _span(self.vadr)
         self.sites = {leg: m.site(s).id for leg, s in robot.SOLE_SITES.items()}
         self.data.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
         self._jac = np.zeros((6, m.nv))
@@ -67,7 +91,7 @@ class PostureModel:
     def com(self, base_pos: np.ndarray, q: np.ndarray) -> np.ndarray:
         m, d = self.model, self.data
         d.qpos[0:3] = base_pos
-        d.qpos[self.qadr] = q
+        d.qpos[self._q] = q
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         return d.subtree_com[self.trunk].copy()
@@ -81,12 +105,12 @@ class PostureModel:
         m, d = self.model, self.data
         mujoco.mj_rne(m, d, 0, self._bias)  # gravity only: the posture model has zero velocity
         base_load = self._bias[0:6]
-        tau = self._bias[self.vadr].copy()
+        tau = self._bias[self._v].copy()
         for leg, share in (("left", share_left), ("right", 1.0 - share_left)):
             if share <= 0.0:
                 continue
             mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self.sites[leg])
-            wrench = np.linalg.solve(self._jac[:, 0:6].T, share * base_load)
+            wrench = _solve_vector(self._jac[:, 0:6].T, share * base_load)
             tau -= self._jac[:, self.vadr].T @ wrench
         return tau
 

@@ -67,3 +67,21 @@ def test_unreachable_target_raises_or_clamps_to_a_straight_leg():
     ankle, _ = leg_fk(hip, np.eye(3), q, GEO.thigh, GEO.shank)
     direction = far / np.linalg.norm(far)
     assert np.allclose(ankle / np.linalg.norm(ankle), direction, atol=1e-9)
+
+
+def test_level_ik_in_floats_is_leg_ik_with_identity_rotations_bit_for_bit():
+    """``leg_ik_level`` (the controller's hot path) against ``leg_ik(hip, I, ankle, I)``, signed zeros
+    included: ankles straight below the hip, beside it, and anywhere in reach."""
+    from pushlab.control.kinematics import leg_ik_level
+
+    rng = np.random.default_rng(11)
+    eye = np.eye(3)
+    cases = [(np.zeros(3), np.array([0.0, 0.0, -0.6])), (np.zeros(3), np.array([-0.0, 0.0, -0.5])),
+             (np.array([0.0, -0.0, 0.0]), np.array([0.0, 0.0, -0.55])), (np.zeros(3), np.array([0.1, 0.0, -0.5]))]
+    for _ in range(400):
+        hip = rng.uniform(-0.5, 0.5, 3)
+        cases.append((hip, hip + np.array([rng.uniform(-0.2, 0.2), rng.uniform(-0.1, 0.1), rng.uniform(-0.68, -0.4)])))
+    for hip, ankle in cases:
+        ref = leg_ik(hip, eye, ankle, eye, GEO.thigh, GEO.shank, clamp=True)
+        got = leg_ik_level(hip, ankle, GEO.thigh, GEO.shank, clamp=True)
+        assert np.array_equal(got, ref) and np.array_equal(np.signbit(got), np.signbit(ref)), (hip, ankle)
