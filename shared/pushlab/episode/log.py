@@ -2,6 +2,12 @@
 
 Shared by the in-process runner and the sim worker, so an episode gives the same log and the same
 ``trajectory_sha256`` either way.
+
+Hot path (every tick): ``EpisodeLogger.record`` appends the row's values to the columns and
+nothing else. The measurement's columns (margins, region, capture point: nothing a controller
+reads) are taken from each row's measurement when the log is read (``World.measure`` defers its
+polygons until then), and the hash covers the rows hashed so far when ``trajectory_sha256`` is
+read: the same bytes in the same order as hashing each row as it came.
 """
 
 from __future__ import annotations
@@ -87,42 +93,44 @@ class LogRow:
     def of(cls, state: GroundTruth, readings: SensorReadings, cmd: JointCommand | None, meas: ZmpMeasurement,
            answer: JointCommand | None = None) -> LogRow:
         """``cmd`` produced this state; ``answer`` is the command computed from its readings."""
-        return cls(
-            t=state.t,
-            q=state.q,
-            qd=state.qd,
-            base_pos=state.base_pos,
-            base_quat=state.base_quat,
-            com=state.com,
-            com_vel=state.com_vel,
-            accel=readings.accel[-1],
-            gyro=readings.gyro[-1],
-            foot_force=state.foot_force,
-            zmp=state.zmp if state.zmp is not None else list(_NAN2),
-            enc_q=readings.q,
-            enc_qd=readings.qd,
-            est_com=answer.est_com if answer is not None else list(_NAN3),
-            est_com_vel=answer.est_com_vel if answer is not None else list(_NAN3),
-            est_zmp=answer.est_zmp if answer is not None and answer.est_zmp is not None else list(_NAN2),
-            est_foot_force=answer.est_foot_force if answer is not None else list(_NAN2),
-            est_capture_point=_capture_point(answer),
-            zmp_ref=cmd.zmp_ref if cmd is not None else list(_NAN2),
-            capture_point=meas.capture_point,
-            margin=_nan_if_none(meas.margin),
-            safe_margin=_nan_if_none(meas.safe_margin),
-            region=meas.region,
-            strategy=cmd.strategy if cmd is not None else NO_STRATEGY,
-            support=cmd.support if cmd is not None else Support.DOUBLE,
-            steps_completed=cmd.steps_completed if cmd is not None else 0,
-            recovery_steps=cmd.recovery_steps if cmd is not None else 0,
-            cp_margin=_nan_if_none(meas.cp_margin),
-        )
+        return cls(**dict(zip(_DIRECT, _row_values(state, readings, cmd, answer), strict=True)),
+                   **dict(zip(_MEASURED, _measurement_values(meas), strict=True)))
+
+
+def _row_values(state: GroundTruth, readings: SensorReadings, cmd: JointCommand | None,
+                answer: JointCommand | None) -> tuple:
+    """The row's values but the measurement's, in ``_DIRECT``'s order (``LogRow``'s field order)."""
+    return (
+        state.t, state.q, state.qd, state.base_pos, state.base_quat, state.com, state.com_vel,
+        readings.accel[-1], readings.gyro[-1], state.foot_force,
+        state.zmp if state.zmp is not None else list(_NAN2),
+        readings.q, readings.qd,
+        answer.est_com if answer is not None else list(_NAN3),
+        answer.est_com_vel if answer is not None else list(_NAN3),
+        answer.est_zmp if answer is not None and answer.est_zmp is not None else list(_NAN2),
+        answer.est_foot_force if answer is not None else list(_NAN2),
+        _capture_point(answer),
+        cmd.zmp_ref if cmd is not None else list(_NAN2),
+        cmd.strategy if cmd is not None else NO_STRATEGY,
+        cmd.support if cmd is not None else Support.DOUBLE,
+        cmd.steps_completed if cmd is not None else 0,
+        cmd.recovery_steps if cmd is not None else 0,
+    )
+
+
+def _measurement_values(meas: ZmpMeasurement) -> tuple:
+    """The measurement's values of a row (``_MEASURED``'s order)."""
+    return (meas.capture_point, _nan_if_none(meas.margin), _nan_if_none(meas.safe_margin), meas.region,
+            _nan_if_none(meas.cp_margin))
 
 
 #: The log's columns (``LogRow``'s fields, in order) and the numpy dtype of each column.
 LOG_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(LogRow))
 _ROW_TYPES = typing.get_type_hints(LogRow)
 COLUMN_DTYPES: dict[str, type] = {k: _ROW_TYPES[k] if _ROW_TYPES[k] in (str, int) else float for k in LOG_COLUMNS}
+#: The columns taken from a row's measurement, and the others.
+_MEASURED: tuple[str, ...] = ("capture_point", "margin", "safe_margin", "region", "cp_margin")
+_DIRECT: tuple[str, ...] = tuple(k for k in LOG_COLUMNS if k not in _MEASURED)
 
 
 class EpisodeLogger:
@@ -130,20 +138,43 @@ class EpisodeLogger:
 
     def __init__(self, cfg: EpisodeConfig):
         self.cfg = cfg
-        self.rows: dict[str, list] = {k: [] for k in LOG_COLUMNS}
-        self._columns = list(self.rows.values())
+        self._rows: dict[str, list] = {k: [] for k in LOG_COLUMNS}
+        self._direct = [self._rows[k] for k in _DIRECT]
+        self._measured = [self._rows[k] for k in _MEASURED]
+        self._pending: list[ZmpMeasurement] = []  # the measurements of the rows not yet in _measured
         self._hash = hashlib.sha256()
+        self._hashed = 0  # rows in the hash
 
     def record(self, state: GroundTruth, readings: SensorReadings, cmd: JointCommand | None, meas: ZmpMeasurement,
                answer: JointCommand | None = None) -> None:
-        row = LogRow.of(state, readings, cmd, meas, answer)
-        for column, value in zip(self._columns, _values(row), strict=True):
+        for column, value in zip(self._direct, _row_values(state, readings, cmd, answer), strict=True):
             column.append(value)
-        for k in HASHED_FIELDS:
-            self._hash.update(np.asarray(getattr(state, k), dtype=np.float64).tobytes())
+        self._pending.append(meas)
+
+    @property
+    def rows(self) -> dict[str, list]:
+        """The columns (``LOG_COLUMNS``), one value per recorded row."""
+        for meas in self._pending:
+            for column, value in zip(self._measured, _measurement_values(meas), strict=True):
+                column.append(value)
+        self._pending.clear()
+        return self._rows
 
     @property
     def trajectory_sha256(self) -> str:
+        """SHA-256 of each row's ``HASHED_FIELDS`` as float64 bytes, row after row."""
+        rows, start = self._rows, self._hashed
+        n = len(rows["t"]) - start
+        if n:
+            try:
+                block = np.concatenate([np.asarray(rows[k][start:], dtype=np.float64).reshape(n, -1)
+                                        for k in HASHED_FIELDS], axis=1)
+                self._hash.update(block.tobytes())
+            except ValueError:  # a field whose length changes between rows: row by row
+                for i in range(start, start + n):
+                    for k in HASHED_FIELDS:
+                        self._hash.update(np.asarray(rows[k][i], dtype=np.float64).tobytes())
+            self._hashed += n
         return self._hash.hexdigest()
 
     def log(self) -> dict[str, np.ndarray]:
@@ -194,11 +225,6 @@ class EpisodeLogger:
         if extra:
             out.update(extra)
         return out
-
-
-def _values(row: LogRow) -> tuple:
-    """The row's values in field order, not copied (``dataclasses.astuple`` deep-copies)."""
-    return tuple(getattr(row, k) for k in LOG_COLUMNS)
 
 
 def _push_outcome(log: dict, push: dict, t_next: float, fell: bool, steps_planned: int) -> dict:

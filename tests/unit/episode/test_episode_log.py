@@ -107,6 +107,31 @@ def test_the_trajectory_hash_covers_the_hashed_state_fields_as_float64():
     assert logger.trajectory_sha256 == h.hexdigest()
 
 
+def test_the_hash_read_part_way_is_the_hash_of_the_rows_so_far_and_goes_on_from_there():
+    logger, h = EpisodeLogger(EpisodeConfig()), hashlib.sha256()
+    for k in range(5):
+        s = state(k)
+        logger.record(s, readings(k), None, meas(), None)
+        for name in HASHED_FIELDS:
+            h.update(np.asarray(getattr(s, name), dtype=np.float64).tobytes())
+        if k in (1, 2):
+            assert logger.trajectory_sha256 == h.hexdigest()
+    assert logger.trajectory_sha256 == h.hexdigest()
+
+
+def test_the_measured_columns_come_from_each_rows_measurement_when_the_log_is_read():
+    logger = EpisodeLogger(EpisodeConfig())
+    margins = [0.03, None, -0.01]
+    for k, margin in enumerate(margins):
+        logger.record(state(k), readings(k), None, meas(margin=margin, region=Region.OUTSIDE if margin is None
+                                                       else Region.COG_PATH), None)
+    log = logger.log()
+    assert log["margin"][0] == 0.03 and math.isnan(log["margin"][1]) and log["margin"][2] == -0.01
+    assert list(log["region"]) == [Region.COG_PATH, Region.OUTSIDE, Region.COG_PATH]
+    logger.record(state(3), readings(3), None, meas(margin=0.04), None)
+    assert len(logger.rows["margin"]) == 4 and logger.log()["margin"][3] == 0.04
+
+
 def test_a_push_outcome_is_the_strongest_strategy_and_the_capture_steps_after_it():
     cfg = EpisodeConfig(steps=1)
     logger = EpisodeLogger(cfg)
