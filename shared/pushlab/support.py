@@ -8,7 +8,8 @@ Regions (``pushlab.vocabulary.Region``) of a measured ZMP (the paper's dark grey
 - ``OUTSIDE``: no contact, or the ZMP outside the shrunk support polygon.
 
 Polygons are tuples of (x, y) points, counter-clockwise. This runs every control tick on at most
-eight points, so it is plain Python: a library call (qhull) costs more in overhead than the work.
+eight points, so it is plain Python: a library call (qhull) costs more in overhead than the work
+(hot path: ``convex_polygon`` and ``signed_distance``, with their cross products inlined).
 """
 
 from __future__ import annotations
@@ -32,26 +33,26 @@ def sole_corners(center: Sequence[float], yaw: float, half_length: float, half_w
     return [(cx + c * x - s * y, cy + s * x + c * y) for x, y in local]
 
 
-def _cross(o: Point, a: Point, b: Point) -> float:
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-
 def convex_polygon(points: Sequence[Point]) -> list[Point]:
     """Counter-clockwise convex hull (Andrew's monotone chain)."""
     pts = sorted(set(points))
     if len(pts) <= 2:
         return pts
-    lower: list[Point] = []
+    return _chain(pts)[:-1] + _chain(pts[::-1])[:-1]
+
+
+def _chain(pts: list[Point]) -> list[Point]:
+    """One half of the monotone chain: drop each point that does not turn left (o->a x o->p inlined)."""
+    out: list[Point] = []
     for p in pts:
-        while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0.0:
-            lower.pop()
-        lower.append(p)
-    upper: list[Point] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0.0:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
+        px, py = p
+        while len(out) >= 2:
+            (ox, oy), (ax, ay) = out[-2], out[-1]
+            if not ((ax - ox) * (py - oy) - (ay - oy) * (px - ox) <= 0.0):  # a left turn (NaN keeps the point)
+                break
+            out.pop()
+        out.append(p)
+    return out
 
 
 def _segment_distance(p: Sequence[float], a: Point, b: Point) -> float:
@@ -65,10 +66,12 @@ def signed_distance(polygon: Sequence[Point], p: Sequence[float]) -> float:
     """Distance of ``p`` inside a counter-clockwise convex polygon (negative outside)."""
     n = len(polygon)
     inside = math.inf
+    px, py = p[0], p[1]
     for i in range(n):
-        a, b = polygon[i], polygon[(i + 1) % n]
-        length = math.hypot(b[0] - a[0], b[1] - a[1])
-        inside = min(inside, _cross(a, b, (p[0], p[1])) / length)
+        (ax, ay), (bx, by) = polygon[i], polygon[(i + 1) % n]
+        d = ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) / math.hypot(bx - ax, by - ay)  # (ab x ap) / |ab|
+        if d < inside:
+            inside = d
     if inside >= 0.0:
         return inside
     return -min(_segment_distance(p, polygon[i], polygon[(i + 1) % n]) for i in range(n))
