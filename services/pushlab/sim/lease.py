@@ -80,6 +80,18 @@ class ControlLease:
         self.released.add(instance)
         return self.update(prefer=to)
 
+    def binding(self) -> tuple[int | None, str | None]:
+        """``(epoch, holder)`` of the current grant (what a run is driven under)."""
+        g = self.grant
+        return (None, None) if g is None else (g.epoch, g.holder)
+
+    def lost(self, epoch: int | None, holder: str | None) -> str | None:
+        """Why a run driven under ``(epoch, holder)`` lost the lease, or None while it holds."""
+        g = self.grant
+        if g is not None and g.epoch == epoch:
+            return None
+        return "lease handed over" if holder in self.presence.instances() else "controller lost (liveliness)"
+
     def status(self) -> dict:
         g = self.grant
         return {"holder": None if g is None else g.holder, "epoch": self.epoch,

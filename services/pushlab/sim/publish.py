@@ -7,6 +7,7 @@ from typing import Any
 
 import zenoh
 
+from pushlab.sim.lease import Grant
 from pushlab.sim.run import HEALTH_OK, EpisodeRun
 from pushlab.state import JointCommand
 from pushlab.transport import keys
@@ -60,11 +61,14 @@ class SimPublishers:
                 d.undeclare()
         self._decl.clear()
 
-    def send_state(self, r: EpisodeRun, lease_epoch: int, key: bytes) -> None:
+    def send_state(self, r: EpisodeRun, grant: Grant | None) -> None:
         """The readings of the tick, sealed with the lease's key (only its holder can read them
-        as the sim's: ``pushlab.transport.auth``)."""
-        body = encode_state(self.robot, r.id, r.segment_config, r.state, r.segment, r.origin, lease=lease_epoch)
-        self.state.put(seal(key, body))
+        as the sim's: ``pushlab.transport.auth``); none without a holder (nobody could read them:
+        the wait for a command degrades)."""
+        if grant is None:
+            return
+        body = encode_state(self.robot, r.id, r.segment_config, r.state, r.segment, r.origin, lease=grant.epoch)
+        self.state.put(seal(grant.key, body))
 
     def telemetry(self, r: EpisodeRun) -> None:
         """truth / joints / zmp / bodies of the current tick. Its log row waits for the answer to
@@ -105,12 +109,13 @@ class SimPublishers:
 
 
 def sim_status(state: str, r: EpisodeRun | None, last_run: dict | None, controllers: int, episodes: int,
-               drops: DropCounter) -> dict:
-    """The body of the sim's ``status``: the worker, and the running episode's counters (or, between
-    episodes, those of the episode that ended)."""
+               drops: DropCounter, lease: dict | None = None) -> dict:
+    """The body of the sim's ``status``: the worker (its drops, its control ``lease``), and the
+    running episode's counters (or, between episodes, those of the episode that ended)."""
     body: dict[str, Any] = {
         "role": keys.ROLE_SIM, "state": state, "health": HEALTH_OK, "degraded": False,
         "controller": controllers > 0, "controllers": controllers, "episodes": episodes, "dropped": drops.as_dict(),
+        "lease": lease,
     }
     if r is not None:
         body.update(r.status())

@@ -32,6 +32,7 @@ import numpy as np
 from pushlab.episode.runner import EpisodeSim
 from pushlab.robot import NUM_JOINTS
 from pushlab.state import JointCommand, SensorReadings
+from pushlab.transport.messages import DropCounter
 from pushlab.vocabulary import Clock, Strategy, Support
 from pushlab.world.truth import GroundTruth
 
@@ -75,8 +76,7 @@ class EpisodeRun:
     last_cmd: JointCommand | None = None
     last_cmd_segment: int = -1  # segment of the last command from a controller
     strategy: Strategy | None = None
-    lease_epoch: int | None = None  # the control lease this run's segment is driven under
-    lease_holder: str | None = None
+    lease: tuple[int | None, str | None] = (None, None)  # (epoch, holder) this segment is driven under
     drops_at_start: Counter = field(default_factory=Counter)  # the worker's drop counts when it started
     # counters
     deadline_misses: int = 0
@@ -214,7 +214,9 @@ class EpisodeRun:
             self.degraded_since = None
 
     # -- reporting ----------------------------------------------------------------------------
-    def transport_summary(self) -> dict:
+    def transport_summary(self, drops: DropCounter | None = None, lease: dict | None = None) -> dict:
+        """The transport's part of the summary; with the worker's ``drops`` (those since the
+        episode started) and the ``lease`` it ended under."""
         def pct(xs: list[float]) -> dict | None:
             us = np.asarray(xs) * 1e6
             if us.size == 0:
@@ -222,6 +224,8 @@ class EpisodeRun:
             return {"p50": float(np.percentile(us, 50)), "p99": float(np.percentile(us, 99)), "n": int(us.size)}
 
         return {
+            **({} if drops is None else {"dropped": drops.as_dict(since=self.drops_at_start)}),
+            **({} if lease is None else {"lease": lease}),
             "episode_id": self.id,
             "clock": self.clock,
             "deadline_misses": self.deadline_misses,

@@ -117,8 +117,9 @@ class SimService:
         kind, item = ev
         if kind == "cmd":
             return self._on_command(item, want)
-        if kind == "live":
-            self._on_live(item)
+        if kind == "live":  # a controller token came or went: the lease may move
+            if self.controllers.on_live(item) is not None:
+                self.on_lease_change(self.lease.update())
         elif kind == "query":
             self.verbs.on_query(item)
         elif kind == STOP:
@@ -132,7 +133,7 @@ class SimService:
                 self._pump(0.05)
                 return
             r.mode = RunMode.RUNNING
-            self._hold_lease(r)
+            r.lease = self.lease.binding()
             r.wall_start = r.next_tick = r.plant.wall_start = time.perf_counter()
             self.publish_status()
         running = r.mode == RunMode.RUNNING
@@ -176,9 +177,7 @@ class SimService:
 
     def _send_state(self, r: EpisodeRun) -> None:
         r.sent_at = time.perf_counter()
-        g = self.lease.grant
-        if g is not None:  # no holder: nobody could read it (the wait degrades, the lease may return)
-            self.pub.send_state(r, g.epoch, g.key)
+        self.pub.send_state(r, self.lease.grant)
 
     def _await_command(self, r: EpisodeRun, tick_start: float) -> JointCommand | None:
         tm = self.timing
@@ -247,29 +246,17 @@ class SimService:
             self.controllers.new_controller = False
             r.last_attempt = now
             r.resume(now)
-            self._hold_lease(r)
+            r.lease = self.lease.binding()
             log.info("sim %s: controller back, segment %d from %s", self.robot, r.segment, r.origin)
             self.publish_status()
-
-    def _on_live(self, sample: zenoh.Sample) -> None:
-        if self.controllers.on_live(sample) is None:
-            return
-        self.on_lease_change(self.lease.update())
 
     def on_lease_change(self, moved: bool) -> None:
         """After the lease may have moved: a running episode whose holder changed degrades (the
         new holder takes over in a new segment, once the robot stands still)."""
         r = self.active_run
-        g = self.lease.grant
-        if moved and r is not None and r.mode == RunMode.RUNNING and (g is None or g.epoch != r.lease_epoch):
-            gone = r.lease_holder not in self.controllers.instances()
-            self._degrade(r, "controller lost (liveliness)" if gone else "lease handed over")
+        if moved and r is not None and r.mode == RunMode.RUNNING and (why := self.lease.lost(*r.lease)):
+            self._degrade(r, why)
         self.publish_status()
-
-    def _hold_lease(self, r: EpisodeRun) -> None:
-        """The episode runs (from now on) under the current lease."""
-        g = self.lease.grant
-        r.lease_epoch, r.lease_holder = (None, None) if g is None else (g.epoch, g.holder)
 
     def _on_command(self, sample: zenoh.Sample, want: EpisodeRun | None) -> JointCommand | None:
         msg = accept_command(sample, self.robot, self.active_run, want is not None, self.drops, self.lease.key)
@@ -284,9 +271,7 @@ class SimService:
         r.close_degraded(time.perf_counter())
         if reason in (EndReason.DONE, EndReason.FELL):
             self.pub.telemetry(r)  # the final state, which no controller needs
-        summary = r.plant.summary({**r.transport_summary(), "end_reason": reason,
-                                   "dropped": self.drops.as_dict(since=r.drops_at_start),
-                                   "lease": self.lease.status()})
+        summary = r.plant.summary({**r.transport_summary(self.drops, self.lease.status()), "end_reason": reason})
         self.pub.summary(summary)
         self.last_run_status = r.status()
         self.active_run = None
@@ -302,8 +287,7 @@ class SimService:
     def publish_status(self, state: str | None = None) -> None:
         last = self.last_run_status if self.active_run is None else None
         body = sim_status(state or self.idle_state, self.active_run, last, len(self.controllers), self.episodes,
-                          self.drops)
-        body["lease"] = self.lease.status()
+                          self.drops, self.lease.status())
         self._last_status = time.perf_counter()
         self.pub.status_body(body)
 
