@@ -4,6 +4,8 @@
 velocity change over the push, m/s; the feature ``impact_dv``) to a push level, for
 ``WalkingOptions.push_level_policy``. It needs a push model whose selected features are exactly
 ``["impact_dv"]``: the controller cannot compute the post-push window features mid-push.
+Without a ``model_id`` it uses the store's promoted push model (``pushlab promote``, the one the
+classifier service serves), and the newest push model only when none is promoted.
 """
 
 from __future__ import annotations
@@ -18,8 +20,9 @@ IMPACT_FEATURE = "impact_dv"
 
 def push_level_policy(models_dir: str | os.PathLike, model_id: str | None = None) -> Callable[[float], str]:
     store = ModelStore(models_dir)
-    if model_id is not None:
-        model = store.load(model_id)
+    promoted = store.promoted().get("push")
+    if model_id is not None or promoted is not None:
+        model = store.load(model_id or promoted)
     else:
         latest = latest_by_task(store.load_all())
         if "push" not in latest:
