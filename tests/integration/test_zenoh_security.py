@@ -156,6 +156,9 @@ def test_a_rogue_without_the_lease_changes_nothing(stack, reference):
                            and m.obj.get("instance") != holder and m.wall > now, 10, "the standby's status").obj
     assert standby["commands"] == 0 and standby["cores_built"] == 0 and standby["lease"] is None
     assert standby["dropped"]["by_key"][f"pushlab/{R}/state"]["no_lease"] > 0
+    print(json.dumps({"rogue_sent": rogue.sent, "sim_command_drops": cmd_drops, "controller_state_drops": state_drops,
+                      "standby_state_drops": standby["dropped"]["by_key"][f"pushlab/{R}/state"],
+                      "trajectory_sha256": summary["trajectory_sha256"], "episode_dropped": summary["dropped"]}))
     real = [m.obj for m in col.on("command") if m.obj and m.obj.get("episode") == ep and m.obj["kp"] != [0.0] * 12]
     assert real and {c["instance"] for c in real} == {holder} and all(auth.MAC_FIELD in c for c in real)
 
@@ -183,9 +186,11 @@ def test_huge_payloads_are_dropped_and_counted_and_memory_stays_bounded(stack, r
             [(ok, body)] = query(session, f"pushlab/{R}/control/start", big if i % 8 else arr)
             assert not ok and "too large" in body["error"]
         peak = {name: max(peak[name], _rss_kb(pid), key=lambda x: x[0]) for name, pid in pids.items()}
-    time.sleep(1.0)
-    sim = latest_status(col, "sim", time.monotonic())["dropped"]["by_key"]
-    assert sim[f"pushlab/{R}/command"]["too_large"] == n
+    cmd_key = f"pushlab/{R}/command"
+    sim = col.wait_for(lambda m: m.key == f"pushlab/{R}/status" and m.obj.get("role") == "sim"
+                       and m.obj["dropped"]["by_key"].get(cmd_key, {}).get("too_large", 0) >= n, 30,
+                       "every big command counted").obj["dropped"]["by_key"]  # 240 MB through a Python router
+    assert sim[cmd_key]["too_large"] == n
     assert sim[f"pushlab/{R}/control/start"]["too_large"] == 3
     ep = start(session, {**EPISODE, "clock": "lockstep"})
     summary = summary_of(col, ep)
