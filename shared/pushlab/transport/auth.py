@@ -4,8 +4,9 @@ A sealed message is the JSON object exactly as encoded, with one last member app
 ``{...,"mac":"<64 hex>"}``. The MAC is HMAC-SHA256 under the lease's key over the bytes of the
 object *without* that member (``{...}``): those bytes carry ``robot``, ``episode``, ``segment``,
 ``seq`` and ``lease``, so a seal binds a command to its tick and its lease. Checking a seal costs
-one HMAC over the payload (about 2 µs for 1.7 kB) and happens before any JSON is parsed; any
-client can check one with ``hmac`` and ``hashlib`` alone.
+one HMAC over the payload (10-16 µs for 1.7 kB on the lab's 2 shared vCPUs, where one SHA-256
+of it is 6 µs) and happens before any JSON is parsed; any client can check one with ``hmac``
+and ``hashlib`` alone.
 
 A controller instance proves who it is with a secret: its public ``instance`` id (the chunk of
 its liveliness token) is the start of ``sha256(secret)``, and only the holder of that secret can
@@ -51,7 +52,8 @@ def proves(instance: str, secret: object) -> bool:
 
 
 def mac(key: bytes, body: bytes) -> str:
-    return hmac.new(key, body, hashlib.sha256).hexdigest()
+    """HMAC-SHA256 of ``body`` under ``key``, hex (the one-shot C path of ``hmac.digest``)."""
+    return hmac.digest(key, body, "sha256").hex()
 
 
 def seal(key: bytes, body: bytes) -> bytes:
