@@ -179,13 +179,15 @@ def test_huge_payloads_are_dropped_and_counted_and_memory_stays_bounded(stack, r
     assert len(arr) > 4_000_000
     peak = dict(before)
     n = 12
-    for i in range(n):
-        for stream in ("command", "state"):
-            session.put(f"pushlab/{R}/{stream}", big if i % 2 else arr, encoding=zenoh.Encoding.APPLICATION_JSON)
-        if i % 4 == 0:
-            [(ok, body)] = query(session, f"pushlab/{R}/control/start", big if i % 8 else arr)
-            assert not ok and "too large" in body["error"]
-        peak = {name: max(peak[name], _rss_kb(pid), key=lambda x: x[0]) for name, pid in pids.items()}
+    with zenoh.open(client_config(st.port)) as attacker:  # a session of its own, subscribed to nothing
+        for i in range(n):
+            for stream in ("command", "state"):
+                attacker.put(f"pushlab/{R}/{stream}", big if i % 2 else arr, encoding=zenoh.Encoding.APPLICATION_JSON,
+                             congestion_control=zenoh.CongestionControl.BLOCK)  # zenoh may not drop one
+            if i % 4 == 0:
+                [(ok, body)] = query(attacker, f"pushlab/{R}/control/start", big if i % 8 else arr)
+                assert not ok and "too large" in body["error"]
+            peak = {name: max(peak[name], _rss_kb(pid), key=lambda x: x[0]) for name, pid in pids.items()}
     cmd_key = f"pushlab/{R}/command"
     sim = col.wait_for(lambda m: m.key == f"pushlab/{R}/status" and m.obj.get("role") == "sim"
                        and m.obj["dropped"]["by_key"].get(cmd_key, {}).get("too_large", 0) >= n, 30,

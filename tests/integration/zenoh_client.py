@@ -101,12 +101,18 @@ class Msg:
 
 @dataclass
 class Collector:
-    """Every sample under a key expression, decoded as JSON (``obj`` None unless a JSON object)."""
+    """Every sample under a key expression, decoded as JSON (``obj`` None unless a JSON object);
+    samples above ``max_bytes`` (an attack's payloads) are only counted in ``skipped``."""
 
     msgs: list[Msg] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
+    max_bytes: int = 1 << 20
+    skipped: int = 0
 
     def __call__(self, sample: zenoh.Sample) -> None:
+        if len(sample.payload) > self.max_bytes:
+            self.skipped += 1
+            return
         raw = sample.payload.to_bytes()
         try:
             obj = json.loads(raw)

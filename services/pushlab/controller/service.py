@@ -5,7 +5,8 @@ Leases: the controller learns its robots from the sims' liveliness tokens and as
 its lease (``pushlab/<robot>/lease``, a ``get`` whose reply only this controller receives),
 proving its instance id with its secret (``pushlab.transport.auth``). The reply names the holder
 and, to the holder only, the lease's key. A state it cannot unseal makes it ask again (at most
-every ``LEASE_RETRY_S`` per robot), so a lease granted later (a hand-over) is picked up.
+every ``LEASE_RETRY_S`` per robot), and it asks every ``LEASE_POLL_S`` for a present sim whose
+lease it lacks, so a lease granted later (a hand-over) is picked up.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ JSON = zenoh.Encoding(ENCODING)
 ACTIVE_S = 5.0  # a robot counts as served while its states arrived this recently
 LEASE_RETRY_S = 0.2  # ask a robot's sim for its lease at most this often
 LEASE_TIMEOUT_S = 2.0
+LEASE_POLL_S = 1.0  # ask again this often for the lease of a present sim (e.g. while standing by)
 MAX_ROBOTS = 256  # sims tracked (a flood of fake sim tokens cannot grow the controller)
 
 
@@ -44,6 +46,7 @@ class ControllerService:
         self.inbox = Inbox()
         self.sims: set[str] = set()  # robots whose sim token is present
         self._asked: dict[str, float] = {}  # robot -> when its lease was last asked for
+        self._polled = 0.0
         self._pubs: dict[tuple[str, str], zenoh.Publisher] = {}
         self._subs = []
         self._tokens = []
@@ -122,9 +125,12 @@ class ControllerService:
 
     def _ask_leases(self) -> None:
         want = self.dispatch.want_lease
+        now = time.monotonic()
+        if now - self._polled >= LEASE_POLL_S:  # a present sim whose lease this controller lacks
+            self._polled = now
+            want.update(r for r in self.sims if r not in self.dispatch.leases)
         if not want:
             return
-        now = time.monotonic()
         for robot in list(want):
             if robot not in self.sims:
                 want.discard(robot)  # no such sim (yet): its token's arrival asks
