@@ -58,3 +58,14 @@ def test_liveliness_keys_are_verbatim_and_parse_back():
 def test_classifier_key_and_rates():
     assert keys.classifier_key("push_level") == "pushlab/classifier/push_level"
     assert keys.STATUS_HZ > 0 and keys.BODIES_HZ > 0
+
+
+def test_lease_key_and_sim_tokens():
+    assert keys.lease_key("r1") == "pushlab/r1/lease" and keys.LEASE not in keys.STREAMS
+    assert keys.sim_live_selector() == "pushlab/@live/sim/*"
+    assert keys.parse_sim_live_key(keys.sim_live_key("r1")) == "r1"
+    for bad in ("pushlab/@live/controller/abc/r1", "pushlab/@live/sim/r1/x", "pushlab/@live/sim/_all"):
+        with pytest.raises(ValueError):
+            keys.parse_sim_live_key(bad)
+    with pytest.raises(ValueError):
+        keys.lease_key("*/x")
