@@ -40,6 +40,7 @@ def test_training_reports_held_out_scores_ceilings_selections_and_a_learning_cur
     refs = m["references"]
     for name in ("logistic_regression", "hist_gradient_boosting", "kmeans_laplacian_selected"):
         assert refs[name]["accuracy"] is not None and {"ari", "nmi"} <= refs[name].keys(), name
+    assert refs["majority_class"]["accuracy"] == 0.25  # balanced classes: the floor
     assert refs["hist_gradient_boosting"]["accuracy"] > 0.5  # small leaves: it splits two dozen episodes
     assert "no labels" in refs["kmeans_laplacian_selected"]["selection"]
     sizes = [p["n_train"] for p in m["learning_curve"]]

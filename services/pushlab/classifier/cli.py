@@ -122,6 +122,7 @@ def _train(args) -> int:
     rows += [(name.replace("_", " "), refs[name]) for name in (
         "kmeans_laplacian_selected", "kmeans_all_features", "kmeans_joint_features", "kmeans_raw_trajectories",
         "kmeans_with_com_height", "kmeans_com_height_alone", "logistic_regression", "hist_gradient_boosting",
+        "majority_class",
     ) if name in refs]
     for name, r in rows:
         print(f"  {name:<48} accuracy {_f(r.get('accuracy'))}  ARI {_f(r.get('ari'))}  NMI {_f(r.get('nmi'))}")

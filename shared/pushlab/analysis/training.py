@@ -156,6 +156,14 @@ def _supervised(name: str, Xtr, ytr, Xte, yte, seed: int) -> dict:
     }
 
 
+def _majority(ytr: np.ndarray, yte: np.ndarray) -> dict:
+    """The floor: every held-out episode given the training split's most frequent class."""
+    values, counts = np.unique(ytr.astype(str), return_counts=True)
+    top = str(values[int(np.argmax(counts))])
+    return {"accuracy": float(np.mean(yte.astype(str) == top)), "class": top, "ari": 0.0, "nmi": 0.0,
+            "n": int(len(yte))}
+
+
 def laplacian_scores(X: np.ndarray, n_neighbors: int = 5) -> np.ndarray:
     """Laplacian score of each feature (He, Cai & Niyogi 2005), no labels: how well it keeps the
     neighbourhoods of the standardised data (heat-kernel k-NN graph). Lower is better; a
@@ -268,6 +276,7 @@ def _references(task: str, d: _Data, idx: np.ndarray, ranking: str, seed: int) -
         "logistic_regression_selected": _supervised(
             "logistic_regression", d.Xtr[:, idx], d.ytr, d.Xte[:, idx], d.yte, seed),
         "hist_gradient_boosting": _supervised("hist_gradient_boosting", d.Xtr, d.ytr, d.Xte, d.yte, seed),
+        "majority_class": _majority(d.ytr, d.yte),
         "paper_kmeans": PAPER_KMEANS,
         "semwal_2017_deep": SEMWAL_2017_DEEP,
     }
