@@ -67,7 +67,7 @@ class World:
         self._zmp_ref = [0.0, 0.0]
         self._gains: tuple[list[float], list[float]] | None = None
         self._truth: GroundTruth | None = None
-        self._forwarded = False  # mj_forward has run on the current qpos / qvel
+        self._forwarded: tuple[np.ndarray, np.ndarray] | None = None  # qpos, qvel of the last mj_forward
 
     # -- lifecycle -----------------------------------------------------------------------------
     def reset(self, initial, seed: int = 0) -> SensorReadings:
@@ -84,7 +84,7 @@ class World:
         self.delivery.reset(seed)
         self.seq = 0
         mujoco.mj_forward(m, d)
-        self._forwarded = True
+        self._forwarded = (d.qpos.copy(), d.qvel.copy())
         self._truth = None
         self.sensors.reset(d, seed)
         return self.sense()
@@ -128,10 +128,10 @@ class World:
         the states at t0 + 1 .. t0 + n physics steps (t0's own sample closed the previous tick)."""
         m, d = self.model, self.data
         self.apply(cmd)
-        active = self.delivery.active
         self.delivery.start()
-        if self._forwarded and self.delivery.active is active:  # no push moved the ball
-            self._first_step()
+        fwd = self._forwarded
+        if fwd is not None and np.array_equal(d.qpos, fwd[0]) and np.array_equal(d.qvel, fwd[1]):
+            self._first_step()  # nothing (a launched ball, a caller) moved the state since mj_forward
         else:
             mujoco.mj_step(m, d)
         for _ in range(1, self.nstep):
@@ -140,7 +140,7 @@ class World:
             self.sensors.capture(d, joints=False)
         self.delivery.update()
         mujoco.mj_forward(m, d)
-        self._forwarded = True
+        self._forwarded = (d.qpos.copy(), d.qvel.copy())
         self.sensors.capture(d)
         self.sensors.end_tick()
         self.seq += 1

@@ -58,7 +58,7 @@ def test_the_first_step_without_position_and_velocity_stages_is_mj_step_bit_for_
     ep = _walking_episode()
     w = ep.world
     m, d = w.model, w.data
-    assert w._forwarded and w._first_step == w._step_skip
+    assert w._forwarded is not None and w._first_step == w._step_skip
     w.apply(ep.controller.step(ep.state))  # a new command after the tick's closing mj_forward
     ref = mujoco.MjData(m)
     mujoco.mj_copyData(ref, m, d)
@@ -88,3 +88,16 @@ def test_a_deferred_measurement_is_the_measurement_of_the_state_it_was_taken_in(
         assert ep.tick()
     assert deferred.to_dict() == now.to_dict()
     assert deferred.margin == now.margin and deferred.region == now.region
+
+
+def test_a_state_moved_after_the_last_mj_forward_gets_a_full_step(monkeypatch):
+    ep = _walking_episode(50)
+    w = ep.world
+    skipped = []
+    monkeypatch.setattr(w, "_first_step", lambda: skipped.append(True) or w._step_full())
+    cmd = ep.controller.step(ep.state)
+    w.advance(cmd)
+    assert skipped == [True]
+    w.data.qvel[0] += 0.01  # a caller pushes the trunk between ticks
+    w.advance(cmd)
+    assert skipped == [True]  # mj_step recomputed the position and velocity stages
