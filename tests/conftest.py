@@ -6,6 +6,9 @@ import pytest
 
 from pushlab.vocabulary import SensorProfile
 
+#: The run fails when a test leaves a child process running (tests/helpers/child_guard.py).
+pytest_plugins = ["tests.helpers.child_guard"]
+
 #: The stiff servo gains that hold the standing pose.
 KP, KD = 400.0, 8.0
 
