@@ -66,6 +66,18 @@ def cross(a, b) -> np.ndarray:
     return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
 
 
+def _weighted_mean(weights: list[float], points: list[np.ndarray | None]) -> np.ndarray | None:
+    """``sum(w p) / sum(w)`` over the points that are not None (the ZMP of the loaded soles'
+    centres of pressure): in floats, added from 0 in the same order as ``sum`` adds the arrays."""
+    loaded = [(w, p.tolist()) for w, p in zip(weights, points, strict=True) if p is not None]
+    if not loaded:
+        return None
+    zx = zy = total = 0
+    for w, (x, y) in loaded:
+        zx, zy, total = zx + w * x, zy + w * y, total + w
+    return np.array((zx / total, zy / total))
+
+
 def _yaw(rot: np.ndarray) -> float:
     return float(np.arctan2(rot[1, 0], rot[0, 0]))
 
@@ -146,8 +158,7 @@ class StateEstimator:
             foot_pos.append(p + rel_pos[i])  # rel_pos[i] is rot @ k.sole
             cop = cops[i]
             foot_cop.append(None if cop is None else (p + rot @ k.ankle + feet_rot[i] @ cop)[:2])
-        loaded = [(f, c) for f, c in zip(normal, foot_cop, strict=True) if c is not None]
-        zmp = sum(f * c for f, c in loaded) / sum(f for f, _ in loaded) if loaded else None
+        zmp = _weighted_mean(normal, foot_cop)
         return Estimate(
             t=r.t, q=r.q, base_pos=p, base_quat=att.quat.copy(), base_linvel=v, base_angvel=omega_world,
             accel=accel, com=com, com_vel=com_vel, foot_force=normal, foot_pos=foot_pos,

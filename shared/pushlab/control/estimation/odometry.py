@@ -68,8 +68,11 @@ class LegOdometry:
     def predict(self, accel_world: np.ndarray, dt: float, trust: list[float]) -> None:
         """Advance ``dt`` under the world acceleration ``accel_world`` (gravity included)."""
         x, P = self.x, self.P
-        x[0:3] += x[3:6] * dt + 0.5 * accel_world * dt * dt
-        x[3:6] += accel_world * dt
+        px, py, pz, vx, vy, vz = x[0:6].tolist()
+        ax, ay, az = (float(a) for a in accel_world)
+        # p += v dt + a dt^2 / 2 and v += a dt, numpy's element-wise operations in floats
+        x[0:6] = (px + (vx * dt + 0.5 * ax * dt * dt), py + (vy * dt + 0.5 * ay * dt * dt),
+                  pz + (vz * dt + 0.5 * az * dt * dt), vx + ax * dt, vy + ay * dt, vz + az * dt)
         A = _transition(dt)
         P = A @ P @ A.T
         q = [POS_PROCESS**2 * dt] * 3 + [ACCEL_NOISE**2 * dt] * 3
@@ -97,9 +100,10 @@ class LegOdometry:
                 r += [n * scale for n in _VEL_HEIGHT_R]
         z = np.array(z)
         P = self.P
-        S = H @ P @ H.T
+        HP = H @ P
+        S = HP @ H.T
         S.reshape(-1)[:: len(r) + 1] += r  # the diagonal
-        K = _solve(S, H @ P).T
+        K = _solve(S, HP).T
         self.x = self.x + K @ (z - H @ self.x)
         ikh = _I12 - K @ H
         self.P = ikh @ P @ ikh.T + (K * r) @ K.T
