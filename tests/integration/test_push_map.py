@@ -22,16 +22,18 @@ from pushlab.episode.runner import EarlyStop, run_episode
 from pushlab.vocabulary import StrategySet, Support
 
 STRATEGIES = StrategySet.ANKLE_HIP_STEP
-#: (push time s, direction deg, impulse N s) near the edge of the normal gait: two recovered, one fall.
-PUSHES = ((2.0, 45.0, 12.0), (2.2, 180.0, 8.0), (2.4, 90.0, 7.2))
+#: (push time s, direction deg, impulse N s, strategies) near the edge of the normal gait: two recovered,
+#: a fall, and a late fall (the bare gait walks on for 3 steps after the push, then falls).
+PUSHES = ((2.0, 45.0, 12.0, STRATEGIES), (2.2, 180.0, 8.0, STRATEGIES), (2.4, 90.0, 7.2, STRATEGIES),
+          (2.0, 0.0, 15.8, StrategySet.NONE))
 #: The tiny map: its cells walk 6 footsteps and pass after 2 more; a 0.1 m/s search; the max and 1.3 x it.
 TINY = ["--gait", "normal", "--steps", "6", "--steps-after", "2", "--tolerance", "0.1", "--edge-factors", "1,1.3"]
 
 
 def test_an_early_stopped_trial_gives_the_full_episodes_outcome_and_a_copied_walk_its_trajectory():
     outcomes = []
-    for i, (t, angle, impulse) in enumerate(PUSHES):
-        probe = Probe("normal", STRATEGIES, t, angle, steps=8, stop_steps=4)
+    for i, (t, angle, impulse, strategies) in enumerate(PUSHES):
+        probe = Probe("normal", strategies, t, angle, steps=8, stop_steps=4)
         cfg = probe_config(probe, impulse)
         full = run_episode(cfg).summary()
         forked = WalkFork(probe).run(impulse).summary()  # the search's trial: copied walk, early stop
@@ -48,7 +50,7 @@ def test_an_early_stopped_trial_gives_the_full_episodes_outcome_and_a_copied_wal
             for k in ("trajectory_sha256", "pushes", "fell", "steps_completed", "sim_time_s", "stopped_early"):
                 assert forked[k] == fresh[k]
         outcomes.append(p_full["recovered"])
-    assert outcomes == [True, True, False]
+    assert outcomes == [True, True, False, False]
 
 
 @pytest.fixture(scope="module")

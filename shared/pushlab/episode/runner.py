@@ -56,9 +56,10 @@ class EarlyStop:
     """Stop an episode as soon as its pushes' outcome is known (the sweeps' option; off by default).
 
     A fall ends every episode anyway. Short of one, the episode stops once every push has been
-    delivered and the controller has since completed ``steps`` footsteps and is walking again (no
-    recovery under way): the stopped summary says ``stopped_early`` and counts its pushes
-    recovered. An episode that reaches neither runs to the end of its plan as usual.
+    delivered and the controller has since completed ``steps`` whole footsteps (the one under way
+    when the push ended does not count) and is walking again (no recovery under way): the stopped
+    summary says ``stopped_early`` and counts its pushes recovered. An episode that reaches
+    neither runs to the end of its plan as usual.
     """
 
     steps: int = 4
@@ -74,14 +75,14 @@ class _StopWatch:
     def __init__(self, rule: EarlyStop, pushes: int):
         self.rule = rule
         self.pushes = pushes
-        self.base: int | None = None  # steps completed when the last push ended
+        self.base: int | None = None  # the count of steps from which the whole footsteps after the push count
 
     def reached(self, plant: EpisodeSim) -> bool:
         cmd = plant.last_command
         if cmd is None or plant.finished() or len(plant.pushes) < self.pushes:
             return False
         if self.base is None:
-            self.base = cmd.steps_completed
+            self.base = cmd.steps_completed + 1  # the footstep under way is not a whole one after the push
         return cmd.steps_completed - self.base >= self.rule.steps and cmd.strategy == Strategy.WALK
 
 
