@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
-import pytest
+import sys
 
-from pushlab.vocabulary import SensorProfile
+from pushlab.numerics import pin_numeric_paths
+
+# First of all: the pinned trajectory hashes hold on any AVX2 x86-64 CPU (pushlab/numerics.py).
+if not pin_numeric_paths() and "numpy" in sys.modules:
+    raise RuntimeError("numpy was loaded before tests/conftest.py could pin its code paths")
+
+import pytest  # noqa: E402
+
+from pushlab.vocabulary import SensorProfile  # noqa: E402
 
 #: The run fails when a test leaves a child process running (tests/helpers/child_guard.py).
 pytest_plugins = ["tests.helpers.child_guard"]

@@ -10,6 +10,10 @@ import argparse
 import importlib
 import sys
 
+from pushlab.numerics import pin_numeric_paths
+
+pin_numeric_paths()  # before anything loads numpy: trajectory hashes independent of the CPU
+
 #: Modules whose ``register(sub, serve_sub)`` adds commands, in help order.
 COMMAND_MODULES: tuple[str, ...] = (
     "pushlab.walk_cli",
