@@ -120,7 +120,7 @@ def episode_states(cfg) -> list:
 
 def control_round_trip(endpoint: str, cfg, states: list, core: str = "walking") -> dict:
     from pushlab.sim.local import Service, wait_for_tokens
-    from pushlab.transport import keys, messages
+    from pushlab.transport import auth, keys, messages
 
     ctl = Service(f"bench-controller-{core}",
                   ["controller", "--robot", "bench", "--core", core, "--connect", endpoint])
@@ -130,19 +130,35 @@ def control_round_trip(endpoint: str, cfg, states: list, core: str = "walking") 
             q: queue.SimpleQueue = queue.SimpleQueue()
             sub = s.declare_subscriber(keys.command_key("bench"), q.put)
             pub = s.declare_publisher(keys.state_key("bench"), express=True, encoding="application/json")
+            key = auth.new_key()  # this process plays the sim: it grants the lease and seals the states
+            granted: queue.SimpleQueue = queue.SimpleQueue()
+
+            def lease(query) -> None:
+                req = json.loads(query.payload.to_bytes())
+                if auth.proves(req.get("instance", ""), req.get("secret")):
+                    query.reply(query.key_expr, json.dumps({"holder": True, "holder_instance": req["instance"],
+                                                            "lease": 1, "key": key.hex()}))
+                    granted.put(True)
+
+            lease_q = s.declare_queryable(keys.lease_key("bench"), lease)
+            token = s.liveliness().declare_token(keys.sim_live_key("bench"))
             wait_for_tokens(s, [], [keys.controller_live_selector()])
+            granted.get(timeout=30)
             time.sleep(0.3)
             config = cfg.to_dict()
             rtt, ctrl = [], []
             for st in states:
                 t0 = time.perf_counter()
-                pub.put(messages.encode_state("bench", f"bench-{core}", config, st))
+                pub.put(auth.seal(key, messages.encode_state("bench", f"bench-{core}", config, st, lease=1)))
                 msg = messages.decode_command(q.get(timeout=30).payload)
                 rtt.append(time.perf_counter() - t0)
                 assert msg.command.seq == st.seq
                 ctrl.append(1e-6 * (msg.ctrl_us or 0.0))
             sub.undeclare()
-            size_state = len(messages.encode_state("bench", "bench-ep", config, states[len(states) // 2]))
+            token.undeclare()
+            lease_q.undeclare()
+            size_state = len(auth.seal(key, messages.encode_state("bench", "bench-ep", config,
+                                                                  states[len(states) // 2], lease=1)))
     finally:
         ctl.stop()
     rtt_a, ctrl_a = np.asarray(rtt), np.asarray(ctrl)
