@@ -10,6 +10,12 @@ from pushlab.vocabulary import SensorProfile
 
 
 def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAction) -> None:
+    _register_dataset(sub)
+    _register_training(sub)
+    _register_serve(serve_sub)
+
+
+def _register_dataset(sub: argparse._SubParsersAction) -> None:
     ds = sub.add_parser("dataset", help="generate episode datasets (Parquet) and export CSV")
     ds_sub = ds.add_subparsers(dest="dataset_command", metavar="ACTION", required=True)
     g = ds_sub.add_parser("generate", help="run episodes in parallel into Parquet rows (resumes)")
@@ -33,6 +39,8 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=_export)
 
+
+def _register_training(sub: argparse._SubParsersAction) -> None:
     t = sub.add_parser("train", help="train and evaluate a K-means classifier")
     t.add_argument("--task", choices=TASKS, required=True)
     t.add_argument("--dataset", required=True)
@@ -53,6 +61,8 @@ def register(sub: argparse._SubParsersAction, serve_sub: argparse._SubParsersAct
     pr.add_argument("--models", default="models", help="model store folder")
     pr.set_defaults(func=_promote)
 
+
+def _register_serve(serve_sub: argparse._SubParsersAction) -> None:
     s = serve_sub.add_parser(
         "classifier", help="the classifier service (FastAPI + Zenoh queryable)",
         description="Flags override the environment (PUSHLAB_CLASSIFIER_HOST, _PORT, _MODELS, _MAX_BODY, "

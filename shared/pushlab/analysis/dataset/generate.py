@@ -136,21 +136,7 @@ def generate(
     bad = _check_existing(out)
     done = store.done_trials(out)
     todo = [t.to_dict() for t in planned if t.index not in done]
-    manifest: dict[str, Any] = {
-        "kind": kind,
-        "seed": seed,
-        "trials": max(trials, int((old or {}).get("trials", 0))),
-        "space": _space_dict(space),
-        "protocol": space.protocol,
-        "status": "running",
-        "core_sha256": core_fingerprint(),
-        "rerun": bad,  # trial files found damaged on resume, run again
-        "ignored_files": store.foreign_files(out),
-    }
-    if old is not None and (
-        old.get("core_sha256_mixed") or old.get("core_sha256") not in (None, manifest["core_sha256"])
-    ):
-        manifest["core_sha256_mixed"] = True  # resumed with other code: rows differ in origin
+    manifest = _start_manifest(out, old, kind, seed, trials, space, bad)
     store.write_manifest(out, manifest)
     t0 = time.perf_counter()
     written = 0
@@ -168,21 +154,47 @@ def generate(
         manifest.update(status="failed", error=str(exc) or type(exc).__name__, written=written)
         store.write_manifest(out, manifest)
         raise
-    elapsed = time.perf_counter() - t0
+    _finish_manifest(manifest, out, time.perf_counter() - t0, len(todo), len(planned), workers, dask_scheduler)
+    store.write_manifest(out, manifest)
+    return manifest
+
+
+def _start_manifest(out: Path, old: dict | None, kind: str, seed: int, trials: int,
+                    space: TrialSpace, bad: list[int]) -> dict[str, Any]:
+    """The manifest of a run that starts now (``running``); ``bad``: the trials found damaged."""
+    manifest: dict[str, Any] = {
+        "kind": kind,
+        "seed": seed,
+        "trials": max(trials, int((old or {}).get("trials", 0))),
+        "space": _space_dict(space),
+        "protocol": space.protocol,
+        "status": "running",
+        "core_sha256": core_fingerprint(),
+        "rerun": bad,  # trial files found damaged on resume, run again
+        "ignored_files": store.foreign_files(out),
+    }
+    if old is not None and (
+        old.get("core_sha256_mixed") or old.get("core_sha256") not in (None, manifest["core_sha256"])
+    ):
+        manifest["core_sha256_mixed"] = True  # resumed with other code: rows differ in origin
+    return manifest
+
+
+def _finish_manifest(manifest: dict[str, Any], out: Path, elapsed: float, n_todo: int, n_planned: int,
+                     workers: int, dask_scheduler: str | None) -> None:
+    """Mark ``manifest`` complete with the run's figures and the dataset's labels and hash."""
     rows_all = store.read_scalars(out, ("trial", *LABELS_COUNTED))
     manifest.update(
         status="complete",
-        written=len(todo),
-        skipped=len(planned) - len(todo),
+        written=n_todo,
+        skipped=n_planned - n_todo,
         rows=len(rows_all),
         elapsed_s=round(elapsed, 3),
-        trials_per_s=round(len(todo) / elapsed, 3) if todo and elapsed > 0 else None,
+        trials_per_s=round(n_todo / elapsed, 3) if n_todo and elapsed > 0 else None,
         dataset_hash=store.dataset_hash(out),
         labels={c: store.label_counts(rows_all, c) for c in LABELS_COUNTED},
         runner=f"dask:{dask_scheduler}" if dask_scheduler else f"local:{max(workers, 1)}",
     )
-    store.write_manifest(out, manifest)
-    return manifest
 
 
 def _check_existing(out: Path) -> list[int]:
