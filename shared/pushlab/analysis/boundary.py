@@ -189,6 +189,13 @@ def largest_recoverable_impulse(probe: Probe, bracket: tuple[float, float] | Non
     return lo, lo_dv
 
 
+def stop_steps_for(strategies: str) -> int | None:
+    """The early stop of a boundary trial: none for the bare gait, which can walk ``STOP_STEPS``
+    whole footsteps after a push near its edge and fall on the next (0.06 s after the fourth at
+    2.0 s, 15.2 N s); the recovery sets' trials stop after ``STOP_STEPS``."""
+    return None if strategies == StrategySet.NONE else STOP_STEPS
+
+
 def first_bracket(step1_dv: float, mass: float, floor_dv: float) -> tuple[float, float]:
     """The guessed bracket (N s) of a search: ``BRACKET`` times the one-step bound at the phase
     (``step1_dv``, m/s, at least ``floor_dv``), as impulse."""
@@ -264,7 +271,7 @@ def boundary(gait: str = DEFAULT_GAIT, angle_deg: float = 0.0, phases: int = 8, 
     analytic_at = {t: bounds(z_c, angle_deg, double_support=offsets[t][1], step_width=step_width).as_dv(offsets[t][0])
                    for t in times}
     standing = bounds(z_c, angle_deg, double_support=True, step_width=step_width).as_dv()
-    probes = [Probe(gait, s, t, angle_deg, sensors) for s in StrategySet for t in times]
+    probes = [Probe(gait, s, t, angle_deg, sensors, stop_steps=stop_steps_for(s)) for s in StrategySet for t in times]
     brackets = [first_bracket(analytic_at[p.time_s]["step1"], mass, 0.5 * standing["step1"]) for p in probes]
     with ProcessPoolExecutor(max_workers=workers) as pool:
         found = list(pool.map(largest_recoverable_impulse, probes, brackets))
