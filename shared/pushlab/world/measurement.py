@@ -83,6 +83,8 @@ class DeferredMeasurement:
         return self._value
 
     def __getattr__(self, name: str):
+        if name.startswith("_"):  # copy, pickle and unset slots: no forwarding (it would recurse)
+            raise AttributeError(name)
         return getattr(self.resolve(), name)
 
     def to_dict(self) -> dict:
