@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from pushlab.analysis.features import TASKS
 from pushlab.analysis.model_store import ModelStore
 from tests.helpers.classifier_server import running_classifier
 from tests.unit.test_classifier_model import make_model
@@ -29,7 +30,7 @@ pytestmark = pytest.mark.skipif(SCHEMATHESIS is None, reason="schemathesis is no
 @pytest.fixture
 def server(tmp_path):
     store = ModelStore(tmp_path / "models")
-    for task in ("gait", "push", "region"):
+    for task in TASKS:  # every task the API accepts has a model: a 503 would be a finding
         m = make_model(f"{task}-v001-abc", task=task)
         store.save(m)
         store.promote(store.load(m.id))
