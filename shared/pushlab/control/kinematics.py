@@ -58,7 +58,18 @@ def leg_ik(
     leg pointing at the target (the knee clamped to zero).
     """
     r = foot_rot.T @ (hip - ankle)  # hip seen from the ankle, in the foot frame
-    c = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    knee, ankle_pitch, ankle_roll = _knee_and_ankle(r[0], r[1], r[2], thigh, shank, clamp)
+    rem = trunk_rot.T @ foot_rot @ rot_x(-ankle_roll) @ rot_y(-ankle_pitch - knee)
+    yaw = math.atan2(-rem[0, 1], rem[1, 1])
+    roll = math.atan2(rem[2, 1], -rem[0, 1] * math.sin(yaw) + rem[1, 1] * math.cos(yaw))
+    pitch = math.atan2(-rem[2, 0], rem[2, 2])
+    return np.array([yaw, roll, pitch, knee, ankle_pitch, ankle_roll])
+
+
+def _knee_and_ankle(r0: float, r1: float, r2: float, thigh: float, shank: float,
+                    clamp: bool) -> tuple[float, float, float]:
+    """(knee, ankle pitch, ankle roll) for the hip at ``r`` from the ankle, in the foot frame."""
+    c = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
     cos_knee = (c * c - thigh * thigh - shank * shank) / (2.0 * thigh * shank)
     if cos_knee > 1.0:
         if not clamp and cos_knee > 1.0 + 1e-12:
@@ -66,13 +77,9 @@ def leg_ik(
         cos_knee = 1.0
     knee = math.acos(max(-1.0, cos_knee))
     alpha = math.asin(min(1.0, thigh * math.sin(math.pi - knee) / c))
-    ankle_roll = math.atan2(r[1], r[2])
-    ankle_pitch = -math.atan2(r[0], math.copysign(math.hypot(r[1], r[2]), r[2])) - alpha
-    rem = trunk_rot.T @ foot_rot @ rot_x(-ankle_roll) @ rot_y(-ankle_pitch - knee)
-    yaw = math.atan2(-rem[0, 1], rem[1, 1])
-    roll = math.atan2(rem[2, 1], -rem[0, 1] * math.sin(yaw) + rem[1, 1] * math.cos(yaw))
-    pitch = math.atan2(-rem[2, 0], rem[2, 2])
-    return np.array([yaw, roll, pitch, knee, ankle_pitch, ankle_roll])
+    ankle_roll = math.atan2(r1, r2)
+    ankle_pitch = -math.atan2(r0, math.copysign(math.hypot(r1, r2), r2)) - alpha
+    return knee, ankle_pitch, ankle_roll
 
 
 def leg_ik_level(hip, ankle, thigh: float, shank: float, clamp: bool = False) -> np.ndarray:
@@ -86,16 +93,7 @@ def leg_ik_level(hip, ankle, thigh: float, shank: float, clamp: bool = False) ->
     hx, hy, hz = _floats3(hip)
     ax, ay, az = _floats3(ankle)
     r0, r1, r2 = (hx - ax) + 0.0, (hy - ay) + 0.0, (hz - az) + 0.0  # I.T @ (hip - ankle)
-    c = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-    cos_knee = (c * c - thigh * thigh - shank * shank) / (2.0 * thigh * shank)
-    if cos_knee > 1.0:
-        if not clamp and cos_knee > 1.0 + 1e-12:
-            raise UnreachableError(f"ankle is {c:.4f} m from the hip; the leg reaches {thigh + shank:.4f} m")
-        cos_knee = 1.0
-    knee = math.acos(max(-1.0, cos_knee))
-    alpha = math.asin(min(1.0, thigh * math.sin(math.pi - knee) / c))
-    ankle_roll = math.atan2(r1, r2)
-    ankle_pitch = -math.atan2(r0, math.copysign(math.hypot(r1, r2), r2)) - alpha
+    knee, ankle_pitch, ankle_roll = _knee_and_ankle(r0, r1, r2, thigh, shank, clamp)
     # rem = I.T @ I @ rot_x(-ankle_roll) @ rot_y(-ankle_pitch - knee), element by element
     a, b = -ankle_roll, -ankle_pitch - knee
     cx, sx, cy, sy = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
