@@ -14,6 +14,7 @@ import copy
 import copyreg
 import functools
 import math
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
@@ -146,23 +147,34 @@ def walk_fork(probe: Probe) -> WalkFork:
     return WalkFork(probe)
 
 
+#: One trial of a search: ``(probe, impulse N s) -> (recovered, measured COM velocity change m/s)``.
+Trial = Callable[[Probe, float], tuple[bool, float]]
+
+
 def trial(probe: Probe, impulse: float) -> tuple[bool, float]:
-    """(recovered, the COM velocity change the push caused along its direction, measured)."""
+    """(recovered, the COM velocity change the push caused along its direction, measured).
+
+    In-process, with the built-in controller: a copy of the probe's walk forked just before the
+    push (``WalkFork``), stopped as soon as the outcome is known (``EarlyStop(probe.stop_steps)``).
+    Any other ``Trial`` (e.g. an episode run by a controller service over Zenoh) must give the same
+    pass criterion: not fallen, and walking ``stop_steps`` whole footsteps after the push.
+    """
     push = walk_fork(probe).run(impulse).summary()["pushes"][0]
     return bool(push["recovered"]), float(push["delta_v_mps"])
 
 
 def largest_recoverable_impulse(probe: Probe, bracket: tuple[float, float] | None = None,
                                 tolerance_dv: float = TOLERANCE_DV_MPS,
-                                lo_dv: float | None = None) -> tuple[float, float]:
+                                lo_dv: float | None = None, run_trial: Trial | None = None) -> tuple[float, float]:
     """(the largest recovered impulse, N s, and the COM velocity change it caused, m/s).
 
     Bisects ``bracket`` (default 0 .. ``MAX_IMPULSE_NS``) until it spans ``tolerance_dv`` of
     measured velocity change. Its ends are guesses, tried only when the search ends at one: an
     upper end that is recovered moves the bracket up (to ``MAX_IMPULSE_NS`` at most), a lower end
     that falls moves it down to 0. ``lo_dv``: the measured change of the lower end, if it was
-    already found recovered.
+    already found recovered. ``run_trial``: how one push is tried (default ``trial``, in-process).
     """
+    run_trial = trial if run_trial is None else run_trial  # looked up per call (tests replace ``trial``)
     lo, hi = bracket or (0.0, MAX_IMPULSE_NS)
     lo, hi = max(0.0, lo), min(MAX_IMPULSE_NS, hi)
     lo_known, hi_known = lo == 0.0 or lo_dv is not None, False
@@ -170,21 +182,21 @@ def largest_recoverable_impulse(probe: Probe, bracket: tuple[float, float] | Non
     per_ns = 1.0 / robot.geometry().mass  # velocity change per impulse, refined by each trial
     while per_ns * (hi - lo) > tolerance_dv:
         mid = 0.5 * (lo + hi)
-        ok, dv = trial(probe, mid)
+        ok, dv = run_trial(probe, mid)
         per_ns = dv / mid if dv > 0.0 else per_ns
         if ok:
             lo, lo_dv, lo_known = mid, dv, True
         else:
             hi, hi_known = mid, True
     if not hi_known:  # every push tried was recovered: is the upper end?
-        ok, dv = trial(probe, hi)
+        ok, dv = run_trial(probe, hi)
         if ok:
             return (hi, dv) if hi >= MAX_IMPULSE_NS else largest_recoverable_impulse(
-                probe, (hi, min(MAX_IMPULSE_NS, 2.0 * hi)), tolerance_dv, dv)
+                probe, (hi, min(MAX_IMPULSE_NS, 2.0 * hi)), tolerance_dv, dv, run_trial)
     if not lo_known:  # every push tried fell: is the lower end recovered?
-        ok, dv = trial(probe, lo)
+        ok, dv = run_trial(probe, lo)
         if not ok:
-            return largest_recoverable_impulse(probe, (0.0, lo), tolerance_dv)
+            return largest_recoverable_impulse(probe, (0.0, lo), tolerance_dv, run_trial=run_trial)
         lo_dv = dv
     return lo, lo_dv
 

@@ -28,6 +28,7 @@ from pushlab.analysis.boundary import (
     STEPS,
     TOLERANCE_DV_MPS,
     Probe,
+    Trial,
     first_bracket,
     largest_recoverable_impulse,
     nominal_walk,
@@ -149,13 +150,15 @@ class CellTask:
     edge_factors: tuple[float, ...] = EDGE_FACTORS
 
 
-def measure_cell(task: CellTask) -> dict:
-    """The cell's largest recovered push and the outcomes of the pushes around it."""
+def measure_cell(task: CellTask, run_trial: Trial | None = None) -> dict:
+    """The cell's largest recovered push and the outcomes of the pushes around it, each push tried
+    by ``run_trial`` (default ``boundary.trial``: in-process, the built-in controller)."""
     probe = task.probe
-    impulse, dv = largest_recoverable_impulse(probe, task.bracket, task.tolerance_dv)
+    impulse, dv = largest_recoverable_impulse(probe, task.bracket, task.tolerance_dv, run_trial=run_trial)
+    try_push = trial if run_trial is None else run_trial
     edge = []
     for factor in task.edge_factors if impulse > 0.0 else ():
-        ok, got = (True, dv) if factor == 1.0 else trial(probe, factor * impulse)
+        ok, got = (True, dv) if factor == 1.0 else try_push(probe, factor * impulse)
         edge.append({"factor": factor, "impulse_ns": factor * impulse, "dv_mps": got, "recovered": ok})
     return {
         "direction_deg": probe.angle_deg,

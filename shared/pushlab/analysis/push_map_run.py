@@ -1,4 +1,5 @@
-"""Running a push map's cells: a local process pool or a Dask cluster, with a progress bar.
+"""Running a push map's cells: a local process pool, a Dask cluster or a ``CellRunner`` (e.g.
+against a controller service over Zenoh, ``pushlab.map_remote``), with a progress bar.
 
 The cells are independent (each its own bisection), so they are spread one per task; the
 results come back in any order and ``push_map.assemble`` sorts them.
@@ -11,8 +12,23 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Protocol
 
 from pushlab.analysis.push_map import CellTask, MapSettings, assemble, measure_cell, plan_map
+
+#: ``map.json``'s ``controller`` when the cells ran in-process (``boundary.trial``).
+BUILT_IN = "built-in"
+
+
+class CellRunner(Protocol):
+    """Measures cells somewhere else, each with its own trial function (``measure_cell(task, trial)``)."""
+
+    controller: str  # what the map measured, for ``map.json`` (e.g. the controller service's endpoint)
+    ran_on: str  # where the cells ran, for ``map.json``
+
+    def __call__(self, tasks: list[CellTask]) -> Iterable[dict]:
+        """Every task's ``measure_cell`` result, in any order."""
+        ...
 
 
 class Progress:
@@ -64,11 +80,16 @@ def _dask(tasks: list[CellTask], address: str) -> Iterator[dict]:
 
 
 def run_cells(tasks: list[CellTask], workers: int | None = None, scheduler: str | None = None,
-              on_done: Callable[[], None] | None = None) -> list[dict]:
-    """Every task's ``measure_cell`` result: on the Dask scheduler at ``scheduler`` if given, else
-    in a pool of ``workers`` processes (default ``os.cpu_count()``; 1 runs them in this process)."""
-    results: Iterable[dict] = (_dask(tasks, scheduler) if scheduler
-                               else _local(tasks, workers or os.cpu_count() or 1))
+              on_done: Callable[[], None] | None = None, runner: CellRunner | None = None) -> list[dict]:
+    """Every task's ``measure_cell`` result: by ``runner`` if given, on the Dask scheduler at
+    ``scheduler`` if given, else in a pool of ``workers`` processes (default ``os.cpu_count()``; 1
+    runs them in this process)."""
+    if runner is not None:
+        results: Iterable[dict] = runner(tasks)
+    elif scheduler:
+        results = _dask(tasks, scheduler)
+    else:
+        results = _local(tasks, workers or os.cpu_count() or 1)
     out = []
     for r in results:
         out.append(r)
@@ -78,19 +99,24 @@ def run_cells(tasks: list[CellTask], workers: int | None = None, scheduler: str 
 
 
 def push_map(settings: MapSettings, workers: int | None = None, scheduler: str | None = None,
-             progress: bool | None = None) -> dict:
-    """Measure a map (``push_map.assemble``'s object, with its wall time and where it ran)."""
+             progress: bool | None = None, runner: CellRunner | None = None) -> dict:
+    """Measure a map (``push_map.assemble``'s object, with its wall time, where it ran and which
+    controller it measured: ``BUILT_IN``, or ``runner.controller``)."""
     start = time.perf_counter()
     plan = plan_map(settings)
     bar = Progress(len(plan.tasks), enabled=progress)
     try:
-        measured = run_cells(plan.tasks, workers, scheduler, bar.update)
+        measured = run_cells(plan.tasks, workers, scheduler, bar.update, runner)
     finally:
         bar.close()
     result = assemble(plan, measured)
     result["wall_time_s"] = time.perf_counter() - start
-    result["ran_on"] = f"dask {scheduler}" if scheduler else f"{workers or os.cpu_count() or 1} local processes"
+    if runner is not None:
+        result["controller"], result["ran_on"] = runner.controller, runner.ran_on
+    else:
+        result["controller"] = BUILT_IN
+        result["ran_on"] = f"dask {scheduler}" if scheduler else f"{workers or os.cpu_count() or 1} local processes"
     return result
 
 
-__all__ = ["Progress", "push_map", "run_cells"]
+__all__ = ["BUILT_IN", "CellRunner", "Progress", "push_map", "run_cells"]
