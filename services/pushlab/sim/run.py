@@ -29,10 +29,10 @@ from enum import StrEnum
 
 import numpy as np
 
-from pushlab.episode.runner import EpisodeSim
+from pushlab.episode.runner import EpisodeSim, StopWatch, mark_stopped_early
 from pushlab.robot import NUM_JOINTS
 from pushlab.state import JointCommand, SensorReadings
-from pushlab.transport.messages import DropCounter
+from pushlab.transport.messages import DropCounter, EndReason
 from pushlab.vocabulary import Clock, Strategy, Support
 from pushlab.world.truth import GroundTruth
 
@@ -66,6 +66,7 @@ class EpisodeRun:
     config: dict  # EpisodeConfig.to_dict()
     clock: Clock
     plant: EpisodeSim
+    early_stop: StopWatch | None = None  # the start request's early stop (``stop_steps``), if any
     id: str = field(default_factory=lambda: uuid.uuid4().hex[:12])
     mode: RunMode = RunMode.WAITING
     segment: int = 0
@@ -116,6 +117,21 @@ class EpisodeRun:
     @property
     def period(self) -> float:
         return self.plant.dt
+
+    def stop_reached(self) -> bool:
+        """The early stop's rule holds after this tick (as ``Episode.run`` checks it in-process)."""
+        return self.early_stop is not None and self.early_stop.reached(self.plant)
+
+    def end_reason(self) -> EndReason | None:
+        """Why the episode ends after this tick: a fall, its plan done, its early stop (None: it goes on)."""
+        if self.plant.finished():
+            return EndReason.FELL if self.plant.fell else EndReason.DONE
+        return EndReason.STOPPED_EARLY if self.stop_reached() else None
+
+    def summary(self, extra: dict) -> dict:
+        """The plant's summary with ``extra``; an early-stopped one marked as ``Episode.run`` marks it."""
+        summary = self.plant.summary(extra)
+        return mark_stopped_early(summary) if extra.get("end_reason") == EndReason.STOPPED_EARLY else summary
 
     def steps_completed(self) -> int:
         return 0 if self.last_cmd is None else self.last_cmd.steps_completed

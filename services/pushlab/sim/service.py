@@ -212,8 +212,8 @@ class SimService:
         self.pub.strategy_change(r, cmd)
         r.plant.step(cmd)
         self.pub.new_pushes(r)
-        if r.plant.finished():
-            self.finish(r, EndReason.FELL if r.plant.fell else EndReason.DONE)
+        if (end := r.end_reason()) is not None:
+            self.finish(r, end)
         elif r.mode == RunMode.DEGRADED and r.degraded_since is not None and (
             time.perf_counter() - r.degraded_since > self.timing.give_up_s
         ):
@@ -271,7 +271,7 @@ class SimService:
         r.close_degraded(time.perf_counter())
         if reason in (EndReason.DONE, EndReason.FELL):
             self.pub.telemetry(r)  # the final state, which no controller needs
-        summary = r.plant.summary({**r.transport_summary(self.drops, self.lease.status()), "end_reason": reason})
+        summary = r.summary({**r.transport_summary(self.drops, self.lease.status()), "end_reason": reason})
         self.pub.summary(summary)
         self.last_run_status = r.status()
         self.active_run = None

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import zenoh
 
-from pushlab.episode.runner import EpisodeSim
+from pushlab.episode.runner import EarlyStop, EpisodeSim, StopWatch
 from pushlab.robot import JOINT_NAMES, model_xml_path
 from pushlab.sim.publish import JSON
 from pushlab.sim.run import EpisodeRun
@@ -107,13 +107,14 @@ class ControlVerbs:
             plant = EpisodeSim(cfg)
         except (ValueError, TypeError, KeyError) as exc:
             raise ControlRequestError(f"start: {exc}") from None
-        r = EpisodeRun(svc.robot, cfg.to_dict(), req.clock, plant)
+        stop = None if req.stop_steps is None else StopWatch(EarlyStop(req.stop_steps), len(cfg.pushes))
+        r = EpisodeRun(svc.robot, cfg.to_dict(), req.clock, plant, stop)
         r.drops_at_start = svc.drops.snapshot()
         svc.active_run = r
         svc.episodes += 1
         log.info("sim %s: episode %s started (%s, %s)", svc.robot, r.id, req.clock, r.config)
         svc.publish_status()
-        return {"episode": r.id, "clock": r.clock, "config": r.config}
+        return {"episode": r.id, "clock": r.clock, "config": r.config, "stop_steps": req.stop_steps}
 
     def push(self, req: PushRequest) -> dict:
         r = self.svc.active_run

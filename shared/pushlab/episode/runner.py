@@ -69,8 +69,9 @@ class EarlyStop:
             raise ValueError("EarlyStop.steps must be >= 1")
 
 
-class _StopWatch:
-    """Watches an episode for its ``EarlyStop``: the footsteps completed since the last push ended."""
+class StopWatch:
+    """Watches an episode for its ``EarlyStop``: the footsteps completed since the last push ended
+    (in-process here, and in the sim worker for a start request with ``stop_steps``)."""
 
     def __init__(self, rule: EarlyStop, pushes: int):
         self.rule = rule
@@ -84,6 +85,15 @@ class _StopWatch:
         if self.base is None:
             self.base = cmd.steps_completed + 1  # the footstep under way is not a whole one after the push
         return cmd.steps_completed - self.base >= self.rule.steps and cmd.strategy == Strategy.WALK
+
+
+def mark_stopped_early(summary: dict) -> dict:
+    """The summary of an episode its ``StopWatch`` ended: ``stopped_early``, every push recovered
+    (walking again, ``EarlyStop.steps`` footsteps after the pushes)."""
+    summary["stopped_early"] = True
+    for push in summary["pushes"]:
+        push["recovered"] = True
+    return summary
 
 
 @dataclass
@@ -218,7 +228,7 @@ class Episode:
 
     def run(self, stop: EarlyStop | None = None) -> EpisodeResult:
         """Run to the end of the plan or a fall; with ``stop``, also until its rule is reached."""
-        watch = None if stop is None else _StopWatch(stop, len(self.cfg.pushes))
+        watch = None if stop is None else StopWatch(stop, len(self.cfg.pushes))
         stopped = False
         while self.tick():
             if watch is not None and watch.reached(self.plant):
@@ -226,9 +236,7 @@ class Episode:
                 break
         summary = self.plant.summary()
         if stopped:
-            summary["stopped_early"] = True
-            for push in summary["pushes"]:
-                push["recovered"] = True  # walking again, ``stop.steps`` footsteps after the pushes
+            mark_stopped_early(summary)
         return EpisodeResult(summary, self.plant.logger.log(), stopped)
 
 
@@ -246,7 +254,9 @@ __all__ = [
     "EpisodeResult",
     "EpisodeSim",
     "PushSpec",
+    "StopWatch",
     "make_controller",
     "make_world",
+    "mark_stopped_early",
     "run_episode",
 ]

@@ -348,6 +348,7 @@ class EndReason(StrEnum):
     DONE = "done"
     FELL = "fell"
     STOPPED = "stopped"  # control/stop
+    STOPPED_EARLY = "stopped early"  # the start request's ``stop_steps``: walking again after the pushes
     INTERRUPTED = "interrupted"  # the worker shut down
     NO_CONTROLLER = "no controller"  # degraded longer than the sim's give-up time
 
@@ -400,6 +401,7 @@ class EpisodeMsg:
     tick_us: dict | None = None
     dropped: dict | None = None  # the sim's drops during the episode ({total, by_key: {key: {reason: n}}})
     lease: dict | None = None  # the control lease the episode ended under ({holder, epoch, claimed})
+    stopped_early: bool | None = None  # ended by an early stop (``EarlyStop``; ``stop_steps`` of the start request)
     robot: str | None = None
 
 

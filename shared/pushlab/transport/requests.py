@@ -23,6 +23,7 @@ from pushlab.world.pushes import PushSpec
 
 MAX_PUSHES = 64
 MAX_SEED = 2**32 - 1
+MAX_STOP_STEPS = 1000
 
 
 class ControlRequestError(ValueError):
@@ -75,6 +76,9 @@ class StartRequest(_Req):
     control_hz: int = EpisodeConfig.control_hz
     strategies: str = EpisodeConfig.strategies
     sensors: SensorProfile | None = Field(None, strict=False)  # None: the sim worker's profile (--sensors)
+    # End the episode once its pushes are delivered and the controller has walked this many whole
+    # footsteps since (``pushlab.episode.runner.EarlyStop``); None: run to the end of the plan or a fall.
+    stop_steps: int | None = Field(None, ge=1, le=MAX_STOP_STEPS)
 
     @model_validator(mode="after")
     def _valid(self) -> StartRequest:
@@ -90,7 +94,7 @@ class StartRequest(_Req):
     def episode_config(self, sensors: str = EpisodeConfig.sensors) -> EpisodeConfig:
         """The episode, checked by ``EpisodeConfig.validate`` (``ValueError`` with the reason);
         ``sensors`` is its profile when the request names none."""
-        d = self.model_dump(exclude={"clock", "pushes", "sensors"})
+        d = self.model_dump(exclude={"clock", "pushes", "sensors", "stop_steps"})
         return EpisodeConfig(**d, sensors=str(self.sensors or sensors), pushes=[p.spec(p.time_s) for p in self.pushes])
 
 
