@@ -1,5 +1,6 @@
-"""A local stack on loopback (router + sim workers + controller as subprocesses), and
-``run_via_zenoh``: one episode through it, for ``pushlab walk --via-zenoh``.
+"""A local stack on loopback (router + sim workers + controller as subprocesses), an
+``EpisodeClient`` (start an episode on a sim worker, read its summary) and ``run_via_zenoh``:
+one episode through a local stack, for ``pushlab walk --via-zenoh``.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from pushlab.transport import keys
@@ -120,12 +121,70 @@ class LocalStack:
     def client_options(self) -> ZenohOptions:
         return ZenohOptions(mode="client", connect=[self.endpoint])
 
+    def exited(self) -> str | None:
+        """Which of the stack's services exited, with the first one's log tail (None: all run)."""
+        dead = [n for n, svc in self.services.items() if svc.proc.poll() is not None]
+        return f"{dead} exited:\n{self.services[dead[0]].log_tail()}" if dead else None
+
 
 def start_request(cfg: Any, clock: str = Clock.LOCKSTEP) -> dict:
     """The ``control/start`` request for an ``EpisodeConfig``."""
     d = cfg.to_dict()
     d["pushes"] = [{k: v for k, v in p.items() if v is not None} for p in d.get("pushes", [])]
     return {**d, "clock": clock}
+
+
+class EpisodeClient:
+    """Runs episodes on one sim worker through Zenoh: ``control/start``, then the summary the sim
+    publishes on ``episode`` (the one whose ``episode_id`` the start reply named). One episode at a
+    time per robot; the session may be shared with other threads' clients of other robots."""
+
+    def __init__(self, session, robot: str):
+        self.session = session
+        self.robot = keys.check_robot_id(robot)
+        self._episodes: queue.SimpleQueue = queue.SimpleQueue()
+        self._sub = session.declare_subscriber(keys.episode_key(self.robot), self._episodes.put)
+
+    def start(self, request: dict, timeout_s: float = 30.0) -> str:
+        """Send ``control/start``; the episode id (``RuntimeError`` if refused or unanswered)."""
+        import zenoh
+
+        replies = list(self.session.get(keys.control_key(self.robot, "start"), payload=dumps(request),
+                                        encoding=zenoh.Encoding.APPLICATION_JSON, timeout=timeout_s))
+        if not replies:
+            raise RuntimeError(f"the sim worker of {self.robot} did not answer control/start")
+        rep = replies[0]
+        if rep.ok is None:
+            raise RuntimeError(f"control/start refused: {rep.err.payload.to_string()}")
+        return str(loads(rep.ok.payload)["episode"])
+
+    def summary(self, episode: str, timeout_s: float = 300.0,
+                failed: Callable[[], str | None] = lambda: None) -> dict:
+        """The summary of ``episode`` (without ``schema`` / ``robot``). ``failed()`` is asked every
+        second while waiting; a reason it returns (e.g. a process that exited) is raised."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                sample = self._episodes.get(timeout=max(0.0, min(1.0, deadline - time.monotonic())))
+            except queue.Empty:
+                if time.monotonic() >= deadline:
+                    raise TimeoutError(f"no episode summary from {self.robot} after {timeout_s} s") from None
+                reason = failed()
+                if reason:
+                    raise RuntimeError(reason) from None
+                continue
+            summary = loads(sample.payload)
+            if summary.get("episode_id") == episode:
+                summary.pop("schema", None)
+                summary.pop("robot", None)
+                return summary
+
+    def run(self, request: dict, timeout_s: float = 300.0, failed: Callable[[], str | None] = lambda: None) -> dict:
+        """Start an episode and wait for its summary."""
+        return self.summary(self.start(request), timeout_s, failed)
+
+    def close(self) -> None:
+        self._sub.undeclare()
 
 
 def run_via_zenoh(cfg: Any, clock: str = Clock.LOCKSTEP, robot: str = "walker", timeout_s: float = 300.0,
@@ -135,31 +194,10 @@ def run_via_zenoh(cfg: Any, clock: str = Clock.LOCKSTEP, robot: str = "walker", 
     import zenoh
 
     with LocalStack([robot], log_dir=log_dir) as stack, zenoh.open(build_config(stack.client_options())) as s:
-        episodes: queue.SimpleQueue = queue.SimpleQueue()
-        sub = s.declare_subscriber(keys.episode_key(robot), episodes.put)
+        client = EpisodeClient(s, robot)
         wait_for_tokens(s, [keys.sim_live_key(robot)], [keys.controller_live_selector()])
-        replies = list(s.get(keys.control_key(robot, "start"), payload=dumps(start_request(cfg, clock)),
-                             encoding=zenoh.Encoding.APPLICATION_JSON, timeout=30.0))
-        if not replies:
-            raise RuntimeError("the sim worker did not answer control/start")
-        rep = replies[0]
-        if rep.ok is None:
-            raise RuntimeError(f"control/start refused: {rep.err.payload.to_string()}")
-        deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                sample = episodes.get(timeout=max(0.0, min(1.0, deadline - time.monotonic())))
-                break
-            except queue.Empty:
-                if time.monotonic() >= deadline:
-                    raise TimeoutError(f"no episode summary after {timeout_s} s") from None
-                dead = [n for n, svc in stack.services.items() if svc.proc.poll() is not None]
-                if dead:
-                    raise RuntimeError(f"{dead} exited:\n{stack.services[dead[0]].log_tail()}") from None
-        sub.undeclare()
-        summary = loads(sample.payload)
-    summary.pop("schema", None)
-    summary.pop("robot", None)
+        summary = client.run(start_request(cfg, clock), timeout_s, stack.exited)
+        client.close()
     return summary
 
 
