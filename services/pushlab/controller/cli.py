@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 
 from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
+from pushlab.vocabulary import StrategySet
+
+#: ``--strategies`` choices: the strategy sets (``pushlab walk --strategies``'s names).
+STRATEGY_SET_NAMES: tuple[str, ...] = tuple(s.value for s in StrategySet)
 
 
 def register(sub, serve_sub) -> None:  # noqa: ARG001
@@ -17,18 +21,25 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
                         "for transport benchmarks)")
     p.add_argument("--strategy-from-classifier", metavar="MODELS_DIR", default=None,
                    help="let a trained push model's predicted level choose the recovery strategy")
+    p.add_argument("--strategies", choices=STRATEGY_SET_NAMES, default=None,
+                   help="use this strategy set whatever the episode asks for (default: the episode's; "
+                        "e.g. none for a deliberately weaker controller)")
     add_zenoh_args(p)
     p.set_defaults(func=_serve)
 
 
 def _serve(args: argparse.Namespace) -> int:
     import logging
+    import sys
 
-    from pushlab.controller.dispatch import FACTORIES
+    from pushlab.controller.dispatch import FACTORIES, with_strategies
     from pushlab.controller.service import serve
     from pushlab.transport import keys
     from pushlab.transport.zenoh_config import ZenohOptions
 
+    if args.strategies is not None and args.core != "walking":
+        print("pushlab serve controller: --strategies needs the walking core", file=sys.stderr)
+        return 2
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     robots = None if args.all or not args.robot else [keys.check_robot_id(r) for r in args.robot]
     factory = FACTORIES[args.core]
@@ -41,4 +52,6 @@ def _serve(args: argparse.Namespace) -> int:
         def factory(config: dict):
             return make_controller(EpisodeConfig.from_dict(config), policy)
 
+    if args.strategies is not None:
+        factory = with_strategies(factory, args.strategies)
     return serve(ZenohOptions.from_args(args), robots, None, factory)

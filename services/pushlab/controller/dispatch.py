@@ -59,6 +59,16 @@ class EchoCore:
 FACTORIES: dict[str, Factory] = {"walking": default_factory, "echo": EchoCore}
 
 
+def with_strategies(factory: Factory, strategies: str) -> Factory:
+    """``factory`` building every core with the strategy set ``strategies``, whatever the episode's
+    config says (``pushlab serve controller --strategies``: e.g. a deliberately weaker controller)."""
+
+    def build(config: dict) -> Any:
+        return factory({**config, "strategies": strategies})
+
+    return build
+
+
 @dataclass
 class CoreSlot:
     core: Any  # None when building it failed
