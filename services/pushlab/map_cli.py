@@ -20,9 +20,13 @@ def register(sub, serve_sub) -> None:
     m.add_argument("--phases", type=int, default=8, help="push instants over one gait cycle (default 8)")
     m.add_argument("--strategies", choices=STRATEGY_SET_NAMES, default=StrategySet.ANKLE_HIP_STEP.value)
     add_sensors_argument(m)
-    m.add_argument("--workers", type=int, default=None, help="local processes (default: os.cpu_count())")
+    m.add_argument("--workers", type=int, default=None,
+                   help="local processes, or sim workers with --controller-connect (default: os.cpu_count())")
     m.add_argument("--dask-scheduler", default=None, metavar="ADDR",
                    help="run the cells on this Dask scheduler (tcp://host:port) instead of local processes")
+    m.add_argument("--controller-connect", default=None, metavar="ENDPOINT",
+                   help="measure the controller service found at this Zenoh router (e.g. tcp/127.0.0.1:7447) "
+                        "instead of the built-in one in-process: one sim worker per --workers, lockstep episodes")
     m.add_argument("--out", required=True, metavar="DIR", help="writes DIR/map.json, cells.parquet, map.png")
     m.add_argument("--json", action="store_true", help="print map.json's object instead of the table")
     m.add_argument("--compare", default=None, metavar="OTHER_DIR", help="another map drawn over the polar plot")
@@ -48,7 +52,8 @@ def _settings(args: argparse.Namespace) -> MapSettings:
 def format_map(result: dict) -> str:
     """The weakest phase per direction, in m/s and as a Froude number."""
     lines = [f"push map: {result['gait']} gait, {result['sensors']} sensors, {result['strategies']}, "
-             f"z_com {result['z_com_m']:.3f} m, {len(result['cells'])} cells, {result['wall_time_s']:.0f} s",
+             f"z_com {result['z_com_m']:.3f} m, {len(result['cells'])} cells, {result['wall_time_s']:.0f} s, "
+             f"controller {result.get('controller', 'built-in')}",
              "direction  weakest dv (m/s)  Froude  strongest dv (m/s)"]
     for d, v in result["min_by_direction"].items():
         lines.append(f"{float(d):9g}  {v:16.3f}  {result['min_froude_by_direction'][d]:6.3f}  "
@@ -58,18 +63,42 @@ def format_map(result: dict) -> str:
     return "\n".join(lines)
 
 
+def _check(args: argparse.Namespace) -> None:
+    """The options that cannot go together (before any measurement)."""
+    if args.workers is not None and args.workers < 1:
+        raise ValueError("--workers must be >= 1")
+    if args.controller_connect is not None:
+        if args.dask_scheduler:
+            raise ValueError("--controller-connect and --dask-scheduler exclude each other")
+        if not args.controller_connect.strip():
+            raise ValueError("--controller-connect needs an endpoint, e.g. tcp/127.0.0.1:7447")
+
+
+def _measure(settings: MapSettings, args: argparse.Namespace) -> dict:
+    """The map: in-process (or on Dask) with the built-in controller, or against the controller
+    service at ``--controller-connect`` (the CLI composes: the remote runner lives in the services)."""
+    from pushlab.analysis.push_map_run import push_map
+
+    if args.controller_connect is None:
+        return push_map(settings, args.workers, args.dask_scheduler)
+    from pushlab.map_remote import RemoteCells
+
+    with RemoteCells(args.controller_connect, settings.sensors, args.workers) as runner:
+        result = push_map(settings, runner=runner)
+        result["trials"] = runner.trial_stats()
+    return result
+
+
 def _map(args: argparse.Namespace) -> int:
     from pushlab.analysis.push_map_io import load_map, write_map
-    from pushlab.analysis.push_map_run import push_map
 
     try:
         settings = _settings(args)
+        _check(args)
         compare = load_map(args.compare) if args.compare else None  # checked before the long measurement
-        if args.workers is not None and args.workers < 1:
-            raise ValueError("--workers must be >= 1")
-        result = push_map(settings, args.workers, args.dask_scheduler)
+        result = _measure(settings, args)
         paths = write_map(result, args.out, compare)
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError) as exc:  # OSError: also map_remote.RemoteMapError (a ConnectionError)
         print(f"pushlab map: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(result) if args.json else format_map(result))
