@@ -13,7 +13,7 @@ full set (0.48 against 0.40 m/s), an artefact of the short criterion: at 16.1 N 
 walks the 2 footsteps asked for and falls 0.4 s later, while the full set's capture step falls
 at once.
 
-Wall time (2026-12-18, the 2 shared cores at load 2-7 from other work): 58-97 s over four runs
+Wall time (2026-12-18, the 2 shared cores at load 2-7 from other work): 58-80 s over four runs
 of this module, about 100 CPU-s, the two remote maps (6 trials each) and the in-process map
 running at the same time; the remote trials' CPU (sim and controller) is most of it.
 """
