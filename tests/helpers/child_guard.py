@@ -5,7 +5,9 @@ each test it notes the descendants of the pytest process still running (naming t
 first left each), and when the session ends (every fixture torn down) it gives them
 ``GRACE_S`` to exit; any still running fail the run, listed with their command lines.
 The interpreter's own helpers (multiprocessing's resource tracker and forkserver, which live
-until pytest exits) are not counted. Without /proc (not Linux) it checks nothing.
+until pytest exits) are not counted. Under pytest-xdist each worker guards the processes its own
+tests start; the controlling process (whose children are the workers) checks nothing. Without
+/proc (not Linux) it checks nothing.
 """
 
 from __future__ import annotations
@@ -83,8 +85,13 @@ def pytest_runtest_protocol(item, nextitem):
             _first_left_by.setdefault(c, item.nodeid)
 
 
+def _is_xdist_controller(config) -> bool:
+    """The process that hands tests to pytest-xdist workers (it runs none itself)."""
+    return not hasattr(config, "workerinput") and bool(getattr(config.option, "numprocesses", None))
+
+
 def pytest_sessionfinish(session, exitstatus):
-    if not PROC.is_dir():
+    if not PROC.is_dir() or _is_xdist_controller(session.config):
         return
     wait_until(lambda: not leftover_children(), timeout=GRACE_S)
     left = leftover_children()

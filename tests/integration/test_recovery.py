@@ -8,18 +8,8 @@ import numpy as np
 import pytest
 
 from pushlab.analysis.boundary import push_times
-from pushlab.config import GAIT_NAMES
 from pushlab.episode.runner import Episode, EpisodeConfig, run_episode
 from pushlab.world.pushes import PushSpec
-
-
-@pytest.mark.parametrize("gait", GAIT_NAMES)
-def test_no_false_push_detection_in_60_s_of_unpushed_walking(gait):
-    ep = Episode(EpisodeConfig(gait=gait, steps=72))
-    while ep.tick():
-        pass
-    assert ep.state.t > 59.0 and not ep.fell
-    assert ep.controller.detector.detections == []
 
 
 def test_a_medium_push_is_detected_within_30_ms_with_realistic_sensing():

@@ -9,19 +9,29 @@ import numpy as np
 import pytest
 
 from pushlab.config import BALL_MASS_KG, GAIT_NAMES
-from pushlab.episode.runner import Episode, EpisodeConfig, run_episode
+from pushlab.episode.runner import Episode, EpisodeConfig, EpisodeResult, run_episode
 from pushlab.world.pushes import PushSpec
 
-WALK_STEPS = 30
+WALK_STEPS = 72  # about 60 s of walking in each gait
 
 
 @pytest.fixture(scope="module")
-def gait_runs():
-    return {g: run_episode(EpisodeConfig(gait=g, steps=WALK_STEPS)) for g in GAIT_NAMES}
+def gait_walks() -> dict[str, tuple[Episode, EpisodeResult]]:
+    """One long unpushed walk per gait, run to its end: the episode and its result."""
+    walks = {}
+    for g in GAIT_NAMES:
+        ep = Episode(EpisodeConfig(gait=g, steps=WALK_STEPS))
+        walks[g] = (ep, ep.run())
+    return walks
+
+
+@pytest.fixture(scope="module")
+def gait_runs(gait_walks) -> dict[str, EpisodeResult]:
+    return {g: result for g, (_, result) in gait_walks.items()}
 
 
 @pytest.mark.parametrize("gait", GAIT_NAMES)
-def test_each_gait_walks_30_steps_with_the_zmp_in_the_safe_region(gait_runs, gait):
+def test_each_gait_walks_72_steps_with_the_zmp_in_the_safe_region(gait_runs, gait):
     s = gait_runs[gait].summary()
     assert not s["fell"]
     assert s["steps_completed"] == WALK_STEPS
@@ -30,6 +40,13 @@ def test_each_gait_walks_30_steps_with_the_zmp_in_the_safe_region(gait_runs, gai
     assert s["zmp_in_support_ratio"] >= 0.99
     assert s["zmp_tracking_rms_m"] <= 0.02
     assert s["zmp_margin_min_m"] > 0.0
+
+
+@pytest.mark.parametrize("gait", GAIT_NAMES)
+def test_no_false_push_detection_in_60_s_of_unpushed_walking(gait_walks, gait):
+    ep, _ = gait_walks[gait]
+    assert ep.state.t > 59.0 and not ep.fell
+    assert ep.controller.detector.detections == []
 
 
 def test_gaits_differ_in_their_joint_angles(gait_runs):
