@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from pushlab.transport.scheduling import add_scheduling_args, apply_from_args
 from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
 from pushlab.vocabulary import StrategySet
 
@@ -25,6 +26,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
                    help="use this strategy set whatever the episode asks for (default: the episode's; "
                         "e.g. none for a deliberately weaker controller)")
     add_zenoh_args(p)
+    add_scheduling_args(p)
     p.set_defaults(func=_serve)
 
 
@@ -41,6 +43,7 @@ def _serve(args: argparse.Namespace) -> int:
         print("pushlab serve controller: --strategies needs the walking core", file=sys.stderr)
         return 2
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    apply_from_args(args, "controller")  # before the session opens: its threads inherit it
     robots = None if args.all or not args.robot else [keys.check_robot_id(r) for r in args.robot]
     factory = FACTORIES[args.core]
     if args.strategy_from_classifier:  # the CLI composes services: the classifier's model, in this core

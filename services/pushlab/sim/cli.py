@@ -6,6 +6,7 @@ import argparse
 
 from pushlab.sim.timing import Timing
 from pushlab.transport import keys
+from pushlab.transport.scheduling import add_scheduling_args, apply_from_args
 from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
 from pushlab.vocabulary import SensorProfile
 
@@ -30,6 +31,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p.add_argument("--telemetry-drop", action="store_true",
                    help="let zenoh drop joints/zmp/bodies under congestion instead of blocking the sim")
     add_zenoh_args(p)
+    add_scheduling_args(p)
     p.set_defaults(func=_serve)
 
 
@@ -40,6 +42,7 @@ def _serve(args: argparse.Namespace) -> int:
     from pushlab.transport.zenoh_config import ZenohOptions
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    apply_from_args(args, "sim")  # before the session opens: its threads inherit it
     timing = Timing(lockstep_timeout_s=args.lockstep_timeout, degrade_after_misses=args.deadline_misses,
                     give_up_s=args.give_up)
     robot = keys.check_robot_id(args.robot)

@@ -15,7 +15,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from pushlab.transport import keys
@@ -78,17 +78,20 @@ class LocalStack:
     """Router on a free loopback port; sims and controller as peers connected to it."""
 
     def __init__(self, robots: Sequence[str] = ("walker",), controller: bool = True,
-                 sim_args: Sequence[str] = (), log_dir: str | None = None):
+                 sim_args: Sequence[str] = (), log_dir: str | None = None,
+                 role_env: Mapping[str, Mapping[str, str]] | None = None):
         self.robots = [keys.check_robot_id(r) for r in robots]
         self.with_controller = controller
         self.sim_args = list(sim_args)
         self.log_dir = log_dir
+        self.role_env = dict(role_env or {})  # extra environment by role: "router", "sim", "controller"
         self.port = free_port()
         self.endpoint = loopback_endpoint(self.port)
         self.services: dict[str, Service] = {}
 
     def _start(self, name: str, argv: list[str]) -> Service:
-        svc = Service(name, argv, log_dir=self.log_dir)
+        extra = self.role_env.get(argv[0])
+        svc = Service(name, argv, env={**os.environ, **extra} if extra else None, log_dir=self.log_dir)
         self.services[name] = svc
         return svc
 
@@ -188,12 +191,14 @@ class EpisodeClient:
 
 
 def run_via_zenoh(cfg: Any, clock: str = Clock.LOCKSTEP, robot: str = "walker", timeout_s: float = 300.0,
-                  log_dir: str | None = None) -> dict:
+                  log_dir: str | None = None, role_env: Mapping[str, Mapping[str, str]] | None = None) -> dict:
     """Run ``cfg`` (an ``EpisodeConfig``) through router + sim + controller subprocesses on
-    loopback; return the episode summary the sim published (without ``schema`` / ``robot``)."""
+    loopback; return the episode summary the sim published (without ``schema`` / ``robot``).
+    ``role_env``: extra environment by role (e.g. ``pushlab.transport.scheduling``'s)."""
     import zenoh
 
-    with LocalStack([robot], log_dir=log_dir) as stack, zenoh.open(build_config(stack.client_options())) as s:
+    with (LocalStack([robot], log_dir=log_dir, role_env=role_env) as stack,
+          zenoh.open(build_config(stack.client_options())) as s):
         client = EpisodeClient(s, robot)
         wait_for_tokens(s, [keys.sim_live_key(robot)], [keys.controller_live_selector()])
         summary = client.run(start_request(cfg, clock), timeout_s, stack.exited)

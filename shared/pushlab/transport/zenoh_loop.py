@@ -38,13 +38,25 @@ NAP_IDLE_S = 5e-3  # after IDLE_S without events
 IDLE_S = 1.0
 
 
+_default_wait = (SPIN_S, NAP_MAX_S)
+
+
+def set_default_wait(spin_s: float, nap_max_s: float = NAP_MAX_S) -> None:
+    """How every ``Inbox`` made from now on in this process waits: its spin (0: never) and its
+    longest nap while traffic is recent (under SCHED_FIFO, ``pushlab.transport.scheduling``: no
+    spin, ``NAP_MIN_S`` naps, so a due answer waits at most that long)."""
+    global _default_wait
+    _default_wait = (spin_s, nap_max_s)
+
+
 class Inbox:
     """Events ``(kind, item)`` from zenoh callbacks and polled channels, for one service loop."""
 
-    def __init__(self, spin_s: float = SPIN_S) -> None:
+    def __init__(self, spin_s: float | None = None, nap_max_s: float | None = None) -> None:
         self._q: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
         self._polled: list[tuple[str, Any]] = []
-        self.spin_s = spin_s
+        self.spin_s = _default_wait[0] if spin_s is None else spin_s
+        self.nap_max_s = _default_wait[1] if nap_max_s is None else nap_max_s
         self._last_event = 0.0
         self._gap = 1.0  # moving average of the time between events, s
 
@@ -96,7 +108,7 @@ class Inbox:
         else:
             spin_from = now
         spin_until = min(deadline, spin_from + self.spin_s) if spin and self.spin_s > 0 else now
-        nap_max = NAP_MAX_S if recent else NAP_IDLE_S
+        nap_max = self.nap_max_s if recent else NAP_IDLE_S
         nap = NAP_MIN_S
         while True:
             ev = self._take()
