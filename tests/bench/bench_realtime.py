@@ -77,7 +77,9 @@ def one_run(seconds: float, hz: int, load: str, scheduler: str) -> dict:
         try:
             if sweep is not None:
                 time.sleep(3.0)  # its workers are busy before the walk starts
-            s = run_via_zenoh(cfg, clock=Clock.REALTIME, timeout_s=seconds * 3 + 60, role_env=role_env)
+            s = run_via_zenoh(cfg, clock=Clock.REALTIME, timeout_s=seconds * 2 + 30, role_env=role_env)
+        except TimeoutError as exc:  # e.g. a controller slower than the period: degraded, back, degraded, ...
+            return {"hz": hz, "load": load, "scheduler": scheduler, "end_reason": "no summary", "error": str(exc)}
         finally:
             if sweep is not None:
                 stop_sweep(sweep)

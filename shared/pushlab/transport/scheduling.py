@@ -5,7 +5,8 @@
 own threads (which carry the samples) inherit it. Under SCHED_FIFO the loop never spins
 (``zenoh_loop.set_default_wait``): a spinning FIFO task would keep every ordinary task, the
 router's threads included, off its core; it naps in steps of ``NAP_MIN_S`` (50 us) while traffic
-is recent, and each wake-up is prompt because a FIFO task preempts ordinary ones. Needs
+is recent, and each wake-up is prompt because a FIFO task preempts ordinary ones; the objects
+loaded by then are frozen out of the garbage collector's scans (``gc.freeze``). Needs
 CAP_SYS_NICE (root, or ``ulimit -r``); without it the service refuses to start with the reason.
 Linux only.
 """
@@ -13,6 +14,7 @@ Linux only.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 from collections.abc import Mapping
@@ -82,6 +84,7 @@ class Scheduling:
             raise OSError(f"cannot schedule on CPUs {self.cpus}: {exc}") from None
         if self.priority:
             zenoh_loop.set_default_wait(0.0, zenoh_loop.NAP_MIN_S)
+            gc.freeze()  # what is loaded by now is never scanned again: shorter full collections
 
     def describe(self) -> dict:
         return {"policy": "fifo" if self.priority else "other", "priority": self.priority,
