@@ -89,7 +89,7 @@ def one_run(seconds: float, hz: int, load: str, scheduler: str) -> dict:
         "pushes_recovered": [p.get("recovered") for p in s.get("pushes", [])],
         "deadline_misses": s.get("deadline_misses"), "late_commands": s.get("late_commands"),
         "degraded_events": s.get("degraded_events"), "control_rtt_us": s.get("control_rtt_us"),
-        "transport_rtt_us": s.get("transport_rtt_us"),
+        "transport_rtt_us": s.get("transport_rtt_us"), "sim_tick_us": s.get("tick_us"),
     }
 
 

@@ -11,12 +11,13 @@ pid everywhere; ``dataset.worker``), so a SIGKILLed ``dataset generate`` leaves 
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from multiprocessing import get_context
 from pathlib import Path
@@ -65,6 +66,26 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
             p.join(1.0)
 
 
+#: Trials handed to the pool ahead of the results, per worker: enough to keep every worker busy,
+#: few enough that the parent does not spend a core queueing a whole sweep (100,000 futures
+#: submitted at once kept it at half a core).
+QUEUED_PER_WORKER = 4
+
+
+def _bounded(pool: ProcessPoolExecutor, trials: list[dict], ahead: int) -> Iterator[dict]:
+    """The rows of ``trials`` as they finish, with at most ``ahead`` of them queued or running."""
+    todo = iter(trials)
+    pending = {pool.submit(run_trial_dict, t) for t in itertools.islice(todo, ahead)}
+    while pending:
+        done, pending = wait(pending, return_when=FIRST_COMPLETED)
+        for _ in done:  # refill first: the workers go on while the rows are written
+            nxt = next(todo, None)
+            if nxt is not None:
+                pending.add(pool.submit(run_trial_dict, nxt))
+        for f in done:
+            yield f.result()
+
+
 def _local(trials: list[dict], workers: int) -> Iterator[dict]:
     if workers <= 1:
         for t in trials:
@@ -75,9 +96,7 @@ def _local(trials: list[dict], workers: int) -> Iterator[dict]:
     )
     finished = False
     try:
-        futures = [pool.submit(run_trial_dict, t) for t in trials]
-        for f in as_completed(futures):
-            yield f.result()
+        yield from _bounded(pool, trials, QUEUED_PER_WORKER * workers)
         finished = True
     finally:
         if finished:
