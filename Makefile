@@ -18,7 +18,7 @@ demo: $(STAMP)
 	$(BIN)/pushlab demo
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto --dist loadfile
+	$(BIN)/python -m pytest -q -n auto --dist loadfile --durations=15
 
 bench: $(STAMP)
 	$(BIN)/python -m tests.bench.run_all
