@@ -164,8 +164,9 @@ def test_realtime_clock_is_paced_to_wall_time(stack):
     _, session, col = stack
     ep = start(session, R, {"gait": "normal", "steps": 1, "clock": "realtime"})
     summary = episode_of(col, R, ep, timeout=30)
-    # This test is about pacing. The walk itself can fall under the realtime clock here: 1 run in 2
-    # on an idle 2-core machine since the lease and seals landed (issue 14's realtime item, open).
+    # This test is about pacing. The walk itself may fall under the realtime clock with the suite's
+    # other worker busy on the second core (1 run in 2 did on an idle machine before the re-plan got
+    # cheaper; 4 of 4 walked after; tests/bench/bench_realtime.py measures misses, issue 14).
     assert summary["clock"] == "realtime" and summary["end_reason"] in ("done", "fell")
     assert isinstance(summary["deadline_misses"], int) and summary["deadline_misses"] >= 0
     walls = [m.wall for m in col.on("joints") if m.obj and m.obj.get("episode") == ep]
