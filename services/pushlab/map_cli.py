@@ -9,8 +9,8 @@ import sys
 from pushlab.analysis.boundary import STEPS, TOLERANCE_DV_MPS
 from pushlab.analysis.push_map import EDGE_FACTORS, STEPS_AFTER, MapSettings
 from pushlab.config import DEFAULT_GAIT, GAIT_NAMES
-from pushlab.vocabulary import StrategySet
-from pushlab.walk_cli import STRATEGY_SET_NAMES, add_sensors_argument
+from pushlab.vocabulary import STRATEGY_SET_NAMES, StrategySet
+from pushlab.walk_cli import add_sensors_argument
 
 
 def register(sub, serve_sub) -> None:

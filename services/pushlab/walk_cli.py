@@ -9,7 +9,7 @@ import sys
 
 from pushlab.config import CONTROL_HZ, DEFAULT_GAIT, GAIT_NAMES, PUSH_LEVEL_NAMES
 from pushlab.episode.config import EpisodeConfig
-from pushlab.vocabulary import PushMode, SensorProfile, StrategySet
+from pushlab.vocabulary import STRATEGY_SET_NAMES, PushMode, SensorProfile, StrategySet
 from pushlab.world.pushes import PushSpec
 
 #: ``LEVEL@T[:ANGLE]`` or ``IMPULSE_NS Ns@T[:ANGLE]`` (seconds, degrees; 0 = forward).
@@ -18,7 +18,6 @@ PUSH_RE = re.compile(
     r"@(?P<t>[0-9.]+)(?::(?P<angle>[-+]?[0-9.]+))?$"
 )
 PUSH_FORMS = "LEVEL@T_SECONDS[:ANGLE_DEG] or IMPULSE_NSNs@T_SECONDS[:ANGLE_DEG]"
-STRATEGY_SET_NAMES: tuple[str, ...] = tuple(s.value for s in StrategySet)
 SENSOR_PROFILE_NAMES: tuple[str, ...] = tuple(s.value for s in SensorProfile)
 
 

@@ -43,6 +43,9 @@ class StrategySet(StrEnum):
         return frozenset(RECOVERY_STRATEGIES[: list(StrategySet).index(self)])
 
 
+#: The strategy sets' names, weakest first (the choices of every ``--strategies`` option).
+STRATEGY_SET_NAMES: tuple[str, ...] = tuple(s.value for s in StrategySet)
+
 class Support(StrEnum):
     """The planned support of a tick: both soles, or the one stance leg (named like ``robot.LEGS``)."""
 
@@ -91,6 +94,6 @@ class Clock(StrEnum):
 
 
 __all__ = [
-    "RECOVERY_STRATEGIES", "Clock", "PushLevel", "PushMode", "Region", "SensorProfile", "Strategy", "StrategySet",
-    "Support",
+    "RECOVERY_STRATEGIES", "STRATEGY_SET_NAMES", "Clock", "PushLevel", "PushMode", "Region", "SensorProfile",
+    "Strategy", "StrategySet", "Support",
 ]

@@ -6,10 +6,7 @@ import argparse
 
 from pushlab.transport.scheduling import add_scheduling_args, apply_from_args
 from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
-from pushlab.vocabulary import StrategySet
-
-#: ``--strategies`` choices: the strategy sets (``pushlab walk --strategies``'s names).
-STRATEGY_SET_NAMES: tuple[str, ...] = tuple(s.value for s in StrategySet)
+from pushlab.vocabulary import STRATEGY_SET_NAMES
 
 
 def register(sub, serve_sub) -> None:  # noqa: ARG001

@@ -86,9 +86,6 @@ class Scheduling:
             zenoh_loop.set_default_wait(0.0, zenoh_loop.NAP_MIN_S)
             gc.freeze()  # what is loaded by now is never scanned again: shorter full collections
 
-    def describe(self) -> dict:
-        return {"policy": "fifo" if self.priority else "other", "priority": self.priority,
-                "cpus": list(self.cpus) or sorted(os.sched_getaffinity(0))}
 
 
 def apply_from_args(args: argparse.Namespace, service: str) -> Scheduling:
