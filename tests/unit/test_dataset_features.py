@@ -12,7 +12,7 @@ from pushlab.analysis.dataset.conditions import BALL_SPEED_SPAN, TrialSpace, dra
 from pushlab.analysis.dataset.labels import region_label, strategy_need
 from pushlab.analysis.dataset.schema import FLOAT_TICK_COLUMNS, row_to_jsonable, tick_columns_from_log
 
-T = 600
+T = 900  # 4.5 s: the push detector arms one gait cycle (1.6 s) after the walk starts at 0.5 s
 DT = 1 / 200
 
 
@@ -105,7 +105,7 @@ def test_bad_episodes_raise_with_reason(mutate, reason):
 
 
 def test_json_row_with_null_zmp_is_accepted():
-    row = row_to_jsonable(synthetic_row(spike_at=300))
+    row = row_to_jsonable(synthetic_row(spike_at=460))
     assert row["zmp_x"][5] is None
     assert np.isfinite(F.episode_features("region", row)).all()
 
@@ -167,7 +167,7 @@ def _perturbed_after(row: dict, t_end: float, t_start: float | None = None, seed
 def test_no_feature_reads_its_label_or_anything_past_its_window(task):
     """Changing the labels, the label sources and every sensed value after the task's window
     (for gait also before it) leaves the features as they were; changing one inside moves them."""
-    row = synthetic_row(spike_at=420, gait_label="crouch2") if task == "gait" else synthetic_row(spike_at=200)
+    row = synthetic_row(spike_at=420, gait_label="crouch2") if task == "gait" else synthetic_row(spike_at=460)
     start, end = F.feature_window(task, row)
     assert end < row["t"][-1] - 0.2  # something lies past the window
     if task in F.EARLY_TASKS:
@@ -199,11 +199,11 @@ def test_gait_window_starts_anywhere_in_the_walk():
 
 
 def test_push_detection_is_causal():
-    row = synthetic_row(spike_at=300)
+    row = synthetic_row(spike_at=460)
     later = dict(row)
     later["com_vel_x"] = np.array(row["com_vel_x"])
-    later["com_vel_x"][450:] += 2.0  # a far larger jump later (a fall) does not move the detected push
-    assert F.detect_push(F.parse_episode(later)) == F.detect_push(F.parse_episode(row)) == 300
+    later["com_vel_x"][700:] += 2.0  # a far larger jump later (a fall) does not move the detected push
+    assert F.detect_push(F.parse_episode(later)) == F.detect_push(F.parse_episode(row)) == 460
 
 
 def test_ranking_prefers_the_separating_feature():

@@ -20,7 +20,7 @@ def push_dataset(tmp_path_factory):
     rng = np.random.default_rng(0)
     for i in range(32):
         level = LEVELS[i % 4]
-        row = synthetic_row(i, spike_at=250 + (i % 7))
+        row = synthetic_row(i, spike_at=460 + (i % 7))  # after the detector arms
         scale = (1.0 + 1.5 * (i % 4)) * (1.0 + 0.05 * rng.standard_normal())  # the class sets the jump
         row["com_vel_x"] = np.asarray(row["com_vel_x"]) * scale
         row.update(push_level=level)

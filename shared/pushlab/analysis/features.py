@@ -14,11 +14,12 @@ region and strategy are label sources (ground truth / the controller's outcome):
   peak velocity, ZMP sway and vertical-accelerometer spread. The commanded gait is not read, nor
   the estimated COM height (the commanded hip height read back: :func:`com_height` gives it to
   the reference that measures what it alone does).
-- push (level): the push tick ``t0`` is the first tick whose one-tick forward gain of the estimated
-  COM velocity exceeds ``DETECT_ACCEL_MPS2`` (pushes come from behind, as in the paper); over
+- push (level): the push tick ``t0`` is detected causally from the horizontal COM acceleration
+  that the measured ZMP does not explain (a disturbance observer on the linear inverted
+  pendulum, against the walk's own a step and a cycle earlier; :func:`detect_push`); over
   ``[t0, t0 + POST_PUSH_S]`` per joint range, mean, peak deviation from the unpushed gait (the same
-  joint one gait cycle earlier), peak velocity and settling time; the impact's COM velocity change,
-  ZMP excursion from its reference, accelerometer and gyro peaks, capture-point margin, COM
+  joint one gait cycle earlier), peak velocity and settling time; the impact's COM velocity change
+  and impulse per unit mass, ZMP excursion from its reference, accelerometer and gyro peaks, capture-point margin, COM
   velocity jump and drop; commanded gait and speed.
 - region / strategy (predictive): nothing past ``t0 + EARLY_S``: joint angles at ``t0`` and their
   peak deviation and velocity in the window, the impact, COM velocity change, accelerometer and
@@ -51,9 +52,17 @@ EARLY_S = 0.1
 #: The region label counts the ZMP over ``[t0 + EARLY_S, t0 + REGION_WINDOW_S]``.
 REGION_WINDOW_S = 1.0
 GAIT_WINDOW_S = 2.0
-#: A push: the estimated COM velocity gains this much forward in one tick (m/s per s). An unpushed
-#: walk peaks near 2.4 (heel strikes; 0.012 m/s a tick at 200 Hz), the weakest ball at 45 deg near 7.
-DETECT_ACCEL_MPS2 = 4.0
+#: A push: the unexplained horizontal acceleration (``unexplained_accel``) exceeds this, and the
+#: walk's own at the same instant a step and a cycle earlier by as much (m/s^2). An unpushed walk
+#: at 0.2-0.3 m/s stays under 4 outside its swing starts; the weakest ball (1.5 m/s, 45 deg) gives 10.
+DETECT_RESIDUAL_MPS2 = 8.0
+#: The walk's template is its largest value within this much of the same instant (s).
+TEMPLATE_TOLERANCE_S = 0.06
+#: The push's impulse is summed over this long after the detected tick (s; a ball acts for a few ms,
+#: the estimate spreads it over about 30 ms).
+IMPULSE_WINDOW_S = 0.06
+GRAVITY = 9.81
+MIN_COM_HEIGHT_M = 0.05
 SETTLE_THRESHOLD_RAD = 0.05
 DETECT_AFTER_S = 0.5
 FALL_DROP_M = 0.02
@@ -249,6 +258,7 @@ PUSH_FEATURES: tuple[str, ...] = (
     *(f"{j}_{s}" for j in CLASSIFIED_JOINTS for s in _PUSH_JOINT_STATS),
     "zmp_excursion",
     "impact_dv",
+    "push_impulse",
     "accel_peak",
     "accel_peak_dev",
     "gyro_peak",
@@ -275,28 +285,76 @@ def _delayed(a: np.ndarray, lag: int) -> np.ndarray:
     return out
 
 
-def detect_push(ep: Episode) -> int:
-    """Tick of the push, causally: just before the first tick, ``DETECT_AFTER_S`` into the episode,
-    whose one-tick forward gain of the sensed COM velocity exceeds ``DETECT_ACCEL_MPS2`` (a ball
-    from behind changes it within a few ms; heel strikes slow it down). Without such a tick, the
-    largest gain before the COM has sunk ``FALL_DROP_M`` below its early-walk height."""
-    n = len(ep.t)
-    gain = np.zeros(n)
-    gain[1:] = np.diff(ep.com_vel[:, 0])
+def unexplained_accel(ep: Episode) -> np.ndarray:
+    """(T, 2) horizontal COM acceleration that the measured ZMP does not explain: the estimated
+    COM acceleration minus the linear inverted pendulum's ``g / z (c - p)``. Without an external
+    force it is near zero (the ground reaction through the ZMP moves the COM); a push shows as
+    its force per unit mass, so its sum over the impact is the push's impulse per unit mass.
+    Without a measured ZMP (no contact) the acceleration itself is unexplained."""
     dt = float(np.median(np.diff(ep.t)))
+    p = ep.zmp.copy()
+    none = ~np.isfinite(p).all(axis=1)
+    p[none] = ep.com[none, :2]
+    acc = np.zeros((len(ep.t), 2))
+    acc[1:] = np.diff(ep.com_vel[:, :2], axis=0) / dt
+    omega2 = GRAVITY / np.maximum(ep.com[:, 2], MIN_COM_HEIGHT_M)
+    return acc - omega2[:, None] * (ep.com[:, :2] - p)
+
+
+def _gait_template(mag: np.ndarray, ep: Episode) -> np.ndarray:
+    """What the walk itself makes of ``mag`` at each tick: its largest value within
+    +-``TEMPLATE_TOLERANCE_S`` of the same instant one step and one cycle earlier."""
+    from scipy.ndimage import maximum_filter1d
+
+    dt = float(np.median(np.diff(ep.t)))
+    tol = max(1, int(round(TEMPLATE_TOLERANCE_S / dt)))
+    near = maximum_filter1d(mag, 2 * tol + 1, mode="nearest")
+    cycle = _lag(ep)
+    out = np.zeros_like(mag)
+    for lag in (cycle // 2, cycle):
+        if 0 < lag < len(mag):
+            out[lag:] = np.maximum(out[lag:], near[:-lag])
+    return out
+
+
+def detect_push(ep: Episode) -> int:
+    """Tick of the push, causally: just before the first tick whose unexplained horizontal
+    acceleration (:func:`unexplained_accel`) exceeds ``DETECT_RESIDUAL_MPS2`` and exceeds by as
+    much what the walk itself showed one step and one cycle earlier (:func:`_gait_template`; a
+    fast walk's swing starts jolt the estimate by up to 35 m/s^2 every step). The detector is
+    armed once the walk has gone through one gait cycle (the template's first cycle; both
+    protocols push from the third step on); an episode that never arms is searched from
+    ``DETECT_AFTER_S`` on. Without such a tick, the largest unexplained acceleration before the
+    COM has sunk ``FALL_DROP_M`` below its early-walk height."""
+    n = len(ep.t)
+    mag = np.linalg.norm(unexplained_accel(ep), axis=1)
     ok = ep.t >= ep.t[0] + DETECT_AFTER_S
-    over = np.flatnonzero(ok & (gain > DETECT_ACCEL_MPS2 * dt))
+    w = walking_window(ep)
+    armed = ok & (ep.t >= ep.t[w.start] + CYCLE_S)
+    if armed.any():
+        ok = armed
+    over = np.flatnonzero(ok & (mag > DETECT_RESIDUAL_MPS2) & (mag > _gait_template(mag, ep) + DETECT_RESIDUAL_MPS2))
     if len(over):
         return max(0, int(over[0]) - 1)
     idx = np.arange(n)
-    early = ok & (ep.t < ep.t[0] + 2.0)
+    early = (ep.t >= ep.t[0] + DETECT_AFTER_S) & (ep.t < ep.t[0] + 2.0)
     z_ref = float(np.median(ep.com[early, 2] if early.any() else ep.com[:, 2]))
     sunk = np.flatnonzero(ok & (ep.com[:, 2] < z_ref - FALL_DROP_M))
     if len(sunk):
         ok &= idx < sunk[0]
     if not ok.any():
         ok[:] = True
-    return max(0, int(np.argmax(np.where(ok, gain, -np.inf))) - 1)
+    return max(0, int(np.argmax(np.where(ok, mag, -np.inf))) - 1)
+
+
+def push_impulse(ep: Episode, k0: int, last: int | None = None) -> np.ndarray:
+    """The push's impulse per unit mass (m/s, x and y): the unexplained acceleration summed over
+    ``IMPULSE_WINDOW_S`` after the detected tick ``k0`` (never past ``last``)."""
+    dt = float(np.median(np.diff(ep.t)))
+    end = k0 + 1 + max(1, int(round(IMPULSE_WINDOW_S / dt)))
+    if last is not None:
+        end = min(end, last + 1)
+    return unexplained_accel(ep)[k0 + 1 : end].sum(axis=0) * dt
 
 
 def _nanmax(a: np.ndarray) -> float:
@@ -328,6 +386,7 @@ def push_features(ep: Episode) -> np.ndarray:
     extra = [
         _nanmax(zerr),
         float(np.linalg.norm(ep.com_vel[ka, :2] - ep.com_vel[kb, :2])),
+        float(np.linalg.norm(push_impulse(ep, k0))),
         float(np.linalg.norm(ep.accel[w, :2], axis=1).max()),
         float(acc_dev.max()),
         float(np.linalg.norm(ep.gyro[w], axis=1).max()),
@@ -350,6 +409,8 @@ EARLY_FEATURES: tuple[str, ...] = (
     "impact_dv",
     "early_dvx",
     "early_dvy",
+    "early_impulse_x",
+    "early_impulse_y",
     "accel_peak",
     "gyro_peak",
     "cp_ref_x",
@@ -386,6 +447,7 @@ def early_features(ep: Episode) -> np.ndarray:
         float(np.linalg.norm(ep.com_vel[ka, :2] - ep.com_vel[kb, :2])),
         float(dv[0]),
         float(dv[1]),
+        *push_impulse(ep, k0, ke).tolist(),
         float(np.linalg.norm(ep.accel[w, :2], axis=1).max()),
         float(np.linalg.norm(ep.gyro[w], axis=1).max()),
         *np.nan_to_num(cp, nan=0.0).tolist(),
