@@ -286,3 +286,15 @@ def test_an_old_manifest_name_is_still_read(tmp_path):
     assert store.read_manifest(tmp_path)["seed"] == 3
     store.write_manifest(tmp_path, {"kind": "push", "seed": 3, "status": "complete"})
     assert (tmp_path / store.MANIFEST).is_file() and store.read_manifest(tmp_path)["status"] == "complete"
+
+
+def test_stance_means_read_each_leg_only_while_it_is_the_stance_leg():
+    row = synthetic_row()
+    support = np.array(row["support_ticks"], dtype=object)
+    support[100:] = np.where(np.arange(100, T) // 160 % 2 == 0, "left", "right")  # steps of 0.8 s
+    row["support_ticks"] = support.tolist()
+    row["left_knee"] = np.where(support == "left", 1.2, 0.1)  # bent in stance, straight in swing
+    row["right_knee"] = np.where(support == "right", 1.2, 0.3)
+    x = dict(zip(F.GAIT_FEATURES, F.episode_features("gait", row), strict=True))
+    assert x["stance_knee_mean"] == pytest.approx(1.2)
+    assert x["left_knee_mean"] < 1.0  # the whole-window mean mixes in the swing

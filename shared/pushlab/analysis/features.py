@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from pushlab.config import GAIT_NAMES, GAITS
-from pushlab.robot import CLASSIFIED_JOINTS
+from pushlab.robot import CLASSIFIED_JOINTS, LEGS
 from pushlab.vocabulary import Support
 
 TASKS: tuple[str, ...] = ("gait", "push", "region", "strategy")
@@ -193,8 +193,11 @@ def parse_episode(row: Mapping[str, Any], need_command: bool = False) -> Episode
 
 
 # ---------------------------------------------------------------- gait features
+#: The classified joints of one leg without the side (hip_pitch, knee, ankle_pitch).
+_LEG_JOINT_KINDS: tuple[str, ...] = tuple(j.split("_", 1)[1] for j in CLASSIFIED_JOINTS if j.startswith(f"{LEGS[0]}_"))
 GAIT_FEATURES: tuple[str, ...] = (
     *(f"{j}_{s}" for j in CLASSIFIED_JOINTS for s in ("mean", "range", "std", "peak_vel")),
+    *(f"stance_{k}_mean" for k in _LEG_JOINT_KINDS),
     "zmp_y_range",
     "accel_z_std",
 )
@@ -237,6 +240,20 @@ def com_height(ep: Episode, where: float = 0.0) -> float:
     return float(ep.com[gait_window(ep, where), 2].mean())
 
 
+def stance_means(ep: Episode, w: slice) -> list[float]:
+    """Mean angle of each leg joint kind (hip pitch, knee, ankle pitch) over the ticks of ``w``
+    where its own leg is the planned single stance, both legs pooled: the stance posture, which
+    the swing (and so the walking speed) does not move. NaN-free: the window's mean without a
+    single-support tick."""
+    q, sup = ep.q[w], ep.support[w]
+    col = {j: i for i, j in enumerate(CLASSIFIED_JOINTS)}
+    out = []
+    for kind in _LEG_JOINT_KINDS:
+        pooled = np.concatenate([q[sup == leg, col[f"{leg}_{kind}"]] for leg in LEGS])
+        out.append(float(pooled.mean()) if len(pooled) else float(q[:, col[f"{LEGS[0]}_{kind}"]].mean()))
+    return out
+
+
 def gait_features(ep: Episode, where: float = 0.0) -> np.ndarray:
     w = gait_window(ep, where)
     q, qd = ep.q[w], ep.qd[w]
@@ -246,6 +263,7 @@ def gait_features(ep: Episode, where: float = 0.0) -> np.ndarray:
     zy = ep.zmp[w, 1]
     zy = zy[np.isfinite(zy)]
     extra = [
+        *stance_means(ep, w),
         float(np.ptp(zy)) if len(zy) else 0.0,
         ep.accel[w, 2].std(),
     ]
