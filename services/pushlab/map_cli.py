@@ -7,7 +7,8 @@ import json
 import sys
 
 from pushlab.analysis.boundary import STEPS, TOLERANCE_DV_MPS
-from pushlab.analysis.push_map import EDGE_FACTORS, STEPS_AFTER, MapSettings
+from pushlab.analysis.level_policy import POLICY_TASKS
+from pushlab.analysis.push_map import EDGE_FACTORS, STEPS_AFTER, MapSettings, compare_cells, edge_bases
 from pushlab.config import DEFAULT_GAIT, GAIT_NAMES
 from pushlab.vocabulary import STRATEGY_SET_NAMES, StrategySet
 from pushlab.walk_cli import add_sensors_argument
@@ -29,7 +30,16 @@ def register(sub, serve_sub) -> None:
                         "instead of the built-in one in-process: one sim worker per --workers, lockstep episodes")
     m.add_argument("--out", required=True, metavar="DIR", help="writes DIR/map.json, cells.parquet, map.png")
     m.add_argument("--json", action="store_true", help="print map.json's object instead of the table")
-    m.add_argument("--compare", default=None, metavar="OTHER_DIR", help="another map drawn over the polar plot")
+    m.add_argument("--compare", default=None, metavar="OTHER_DIR",
+                   help="another map of the same grid: drawn over the polar plot, compared cell by cell")
+    m.add_argument("--strategy-from-classifier", default=None, metavar="MODELS_DIR",
+                   help="a trained model (--policy-task, features exactly impact_dv) chooses the strategy in "
+                        "the loop instead of the analytic bounds")
+    m.add_argument("--policy-task", choices=POLICY_TASKS, default="strategy",
+                   help="the task of the model that chooses the strategy (default strategy: the strategy need)")
+    m.add_argument("--edge-from", default=None, metavar="OTHER_DIR",
+                   help="try the edge pushes at the factors of this map's cell impulses (the same pushes in "
+                        "both maps, so their success rates compare)")
     m.add_argument("--steps-after", type=int, default=STEPS_AFTER,
                    help=f"footsteps to walk after the push to pass (default {STEPS_AFTER})")
     m.add_argument("--tolerance", type=float, default=TOLERANCE_DV_MPS, metavar="DV_MPS",
@@ -46,20 +56,28 @@ def _settings(args: argparse.Namespace) -> MapSettings:
     except ValueError:
         raise ValueError(f"--edge-factors must be numbers separated by commas: {args.edge_factors!r}") from None
     return MapSettings(args.gait, args.directions, args.phases, args.strategies, args.sensors, args.steps_after,
-                       args.tolerance, factors, args.steps)
+                       args.tolerance, factors, args.steps, args.strategy_from_classifier, args.policy_task)
 
 
 def format_map(result: dict) -> str:
     """The weakest phase per direction, in m/s and as a Froude number."""
     lines = [f"push map: {result['gait']} gait, {result['sensors']} sensors, {result['strategies']}, "
              f"z_com {result['z_com_m']:.3f} m, {len(result['cells'])} cells, {result['wall_time_s']:.0f} s, "
-             f"controller {result.get('controller', 'built-in')}",
+             f"controller {result.get('controller', 'built-in')}, strategy from "
+             f"{result.get('strategy_policy', 'analytic bounds')}",
              "direction  weakest dv (m/s)  Froude  strongest dv (m/s)"]
     for d, v in result["min_by_direction"].items():
         lines.append(f"{float(d):9g}  {v:16.3f}  {result['min_froude_by_direction'][d]:6.3f}  "
                      f"{result['max_by_direction'][d]:18.3f}")
     lines.append("weakest by relative direction: " + ", ".join(
         f"{k or '-'} {v:.3f}" for k, v in sorted(result["min_by_relative_direction"].items())))
+    cmp = result.get("compare")
+    if cmp:
+        rate = lambda r: "-" if r is None else f"{r:.2f}"  # noqa: E731
+        lines.append(f"against {cmp['other']}: {cmp['n']} cells, {cmp['better']} better, {cmp['worse']} worse, "
+                     f"{cmp['level']} level (largest recovered push, +-{result['settings']['tolerance_dv']} m/s); "
+                     f"edge success {rate(cmp['mean_success_rate'])} against {rate(cmp['other_mean_success_rate'])}"
+                     + (" (the same pushes)" if cmp["same_edge_pushes"] else " (each around its own edge)"))
     return "\n".join(lines)
 
 
@@ -72,19 +90,22 @@ def _check(args: argparse.Namespace) -> None:
             raise ValueError("--controller-connect and --dask-scheduler exclude each other")
         if not args.controller_connect.strip():
             raise ValueError("--controller-connect needs an endpoint, e.g. tcp/127.0.0.1:7447")
+        if args.strategy_from_classifier:
+            raise ValueError("--strategy-from-classifier sets the built-in controller's policy; an external "
+                             "controller (--controller-connect) chooses its own")
 
 
-def _measure(settings: MapSettings, args: argparse.Namespace) -> dict:
+def _measure(settings: MapSettings, args: argparse.Namespace, edge_of: dict | None = None) -> dict:
     """The map: in-process (or on Dask) with the built-in controller, or against the controller
     service at ``--controller-connect`` (the CLI composes: the remote runner lives in the services)."""
     from pushlab.analysis.push_map_run import push_map
 
     if args.controller_connect is None:
-        return push_map(settings, args.workers, args.dask_scheduler)
+        return push_map(settings, args.workers, args.dask_scheduler, edge_of=edge_of)
     from pushlab.map_remote import RemoteCells
 
     with RemoteCells(args.controller_connect, settings.sensors, args.workers) as runner:
-        result = push_map(settings, runner=runner)
+        result = push_map(settings, runner=runner, edge_of=edge_of)
         result["trials"] = runner.trial_stats()
     return result
 
@@ -96,7 +117,14 @@ def _map(args: argparse.Namespace) -> int:
         settings = _settings(args)
         _check(args)
         compare = load_map(args.compare) if args.compare else None  # checked before the long measurement
-        result = _measure(settings, args)
+        edge_of = load_map(args.edge_from) if args.edge_from else None
+        if edge_of is not None:
+            edge_bases(edge_of, settings)  # the same grid, or ValueError before measuring
+        result = _measure(settings, args, edge_of)
+        if edge_of is not None:
+            result["edge_from"] = str(args.edge_from)
+        if compare is not None:
+            result["compare"] = {"other": str(args.compare), **compare_cells(result, compare, settings.tolerance_dv)}
         paths = write_map(result, args.out, compare)
     except (ValueError, OSError) as exc:  # OSError: also map_remote.RemoteMapError (a ConnectionError)
         print(f"pushlab map: {exc}", file=sys.stderr)

@@ -28,6 +28,8 @@ class Strategy(StrEnum):
 _RANK = {Strategy.WALK: 0, Strategy.ANKLE: 1, Strategy.HIP: 2, Strategy.STEP: 3, Strategy.HOLD: -1}
 #: The recovery strategies in escalation order.
 RECOVERY_STRATEGIES: tuple[Strategy, ...] = (Strategy.ANKLE, Strategy.HIP, Strategy.STEP)
+#: The strategy need of an episode whose robot fell (the ``strategy`` task's fourth class).
+FALL_NEED = "fall"
 
 
 class StrategySet(StrEnum):

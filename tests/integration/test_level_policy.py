@@ -52,3 +52,15 @@ def test_the_predicted_level_picks_the_strategy_in_an_episode():
     analytic = Episode(EpisodeConfig(steps=10, pushes=[PushSpec("low", 2.2)])).run()
     assert analytic.summary()["pushes"][0]["strategy"] == "ankle"
     assert np.isfinite(impact)
+
+
+def test_a_strategy_need_model_picks_the_strategy_and_a_fall_asks_for_a_step(tmp_path):
+    strategy_model = _impact_model(id="strategy-v001-test0000", task="strategy", centroids=[[0.1], [0.3]],
+                                   cluster_labels=["ankle", "fall"], labels=["ankle", "fall"])
+    ModelStore(tmp_path).save(strategy_model)
+    policy = push_level_policy(tmp_path, task="strategy")
+    assert [policy(v) for v in (0.05, 0.5)] == ["ankle", "fall"]
+    with pytest.raises(ValueError, match="no push model"):
+        push_level_policy(tmp_path)  # the push task has none here
+    ep = Episode(EpisodeConfig(steps=10, pushes=[PushSpec("low", 2.2)]), push_level_policy=lambda impact: "fall")
+    assert ep.run().summary()["pushes"][0]["strategy"] == "step"  # analytic: ankle (above)

@@ -114,3 +114,41 @@ def test_the_same_cell_on_a_dask_cluster_on_loopback(tiny_map):
     assert result["ran_on"] == f"dask {cluster.scheduler_address}"
     for k in ("direction_deg", "phase_s", "max_impulse_ns", "max_dv_mps", "success", "support"):
         assert cell[k] == local[k]
+
+
+def test_a_strategy_model_in_the_loop_on_the_same_cells_and_pushes(tiny_map, tmp_path):
+    """A strategy-need model that always answers ``ankle`` chooses the strategy in every trial: the
+    map recovers less than the analytic choice (which steps), over the same edge pushes."""
+    from pushlab.analysis.model import Model
+    from pushlab.analysis.model_store import ModelStore
+
+    models = tmp_path / "models"
+    ModelStore(models).save(Model(
+        id="strategy-v001-test0000", task="strategy", created="2026-12-18T00:00:00+00:00", dataset_hash="test",
+        all_features=["impact_dv"], features=["impact_dv"], feature_index=[0], mean=[0.0], scale=[1.0],
+        centroids=[[0.0]], cluster_labels=["ankle"], labels=["ankle"]))
+    analytic_dir, analytic = tiny_map
+    out = tmp_path / "map"
+    args = ["map", *TINY, "--directions", "2", "--phases", "2", "--workers", "2", "--out", str(out), "--json",
+            "--strategy-from-classifier", str(models), "--edge-from", str(analytic_dir), "--compare", str(analytic_dir)]
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert cli.main(args) == 0
+    result = json.loads(printed.getvalue())
+    assert result["strategy_policy"] == f"strategy model in {models}"
+    theirs = {(c["direction_deg"], c["phase_s"]): c for c in analytic["cells"]}
+    for c in result["cells"]:
+        other = theirs[(c["direction_deg"], c["phase_s"])]
+        assert [e["impulse_ns"] for e in c["success"]] == pytest.approx(
+            [e["impulse_ns"] for e in other["success"]])  # the analytic map's edge pushes
+    cmp = result["compare"]
+    assert cmp["n"] == 4 and cmp["same_edge_pushes"] and cmp["better"] == 0 and cmp["worse"] >= 1
+    assert cmp["mean_success_rate"] < cmp["other_mean_success_rate"]
+    assert sum(c["max_dv_mps"] for c in result["cells"]) < sum(c["max_dv_mps"] for c in analytic["cells"])
+
+
+def test_a_map_refuses_a_policy_model_the_loop_cannot_feed(tmp_path, capsys):
+    args = ["map", *TINY, "--directions", "1", "--phases", "1", "--out", str(tmp_path / "m"),
+            "--strategy-from-classifier", str(tmp_path / "no-models")]
+    assert cli.main(args) == 2
+    assert "no strategy model" in capsys.readouterr().err

@@ -63,3 +63,12 @@ def test_laplacian_score_needs_no_labels_and_prefers_structure():
 def test_a_label_the_dataset_lacks_is_refused(push_dataset):
     with pytest.raises(ValueError, match="strategy_need"):  # synthetic rows carry no strategy_need
         training.train("strategy", push_dataset)
+
+
+def test_fixed_features_skip_the_selection(push_dataset):
+    model, _ = training.train("push", push_dataset, features=["push_impulse"])
+    assert model.features == ["push_impulse"] and model.metrics["k_sweep"] == []
+    assert model.metrics["selection"].startswith("fixed")
+    assert model.metrics["held_out"]["accuracy"] > 0.9  # the impulse alone separates these pushes
+    with pytest.raises(ValueError, match="unknown features"):
+        training.train("push", push_dataset, features=["not_a_feature"])

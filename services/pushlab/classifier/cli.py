@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from pushlab.analysis.features import RANKINGS, TASKS
 from pushlab.vocabulary import SensorProfile
@@ -47,6 +48,9 @@ def _register_training(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--test-dataset", help="held-out dataset (other seeds); default: split by seed")
     t.add_argument("--models", default="models", help="model store folder")
     t.add_argument("--ranking", choices=RANKINGS, default=RANKINGS[0])
+    t.add_argument("--features", default=None, metavar="NAME[,NAME...]",
+                   help="use exactly these features, no selection (e.g. impact_dv: what the controller "
+                        "senses in the loop)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--no-record", action="store_true", help="skip the Rerun figures")
     t.add_argument("--learning-curve", metavar="PNG", help="also write the learning curve here (it is always "
@@ -114,8 +118,15 @@ def _train(args) -> int:
     figures = None
     if not args.no_record:
         from pushlab.classifier.figures import record_figures as figures
-    model, path = train(args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed, figures,
-                        curve_png=args.learning_curve)
+    features = [f.strip() for f in args.features.split(",") if f.strip()] if args.features else None
+    try:
+        model, path = train(args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed,
+                            figures, curve_png=args.learning_curve, features=features)
+    except ValueError as e:
+        if not str(e).startswith("unknown features"):
+            raise
+        print(f"pushlab train: {e}", file=sys.stderr)
+        return 2
     if not args.no_promote:
         from pushlab.analysis.model_store import ModelStore
 
@@ -128,7 +139,7 @@ def _train(args) -> int:
     print(f"{model.id} -> {path}")
     print(f"  features ({len(model.features)}, {m['selection']}): {', '.join(model.features)}")
     print(f"  held-out n={m['n_test']} (train n={m['n_train']}; {m['split']})")
-    rows = [("K-means, ANOVA-selected features (the model)", m["held_out"])]
+    rows = [("K-means, the model's features", m["held_out"])]
     rows += [(name.replace("_", " "), refs[name]) for name in (
         "kmeans_laplacian_selected", "kmeans_all_features", "kmeans_joint_features", "kmeans_raw_trajectories",
         "kmeans_with_com_height", "kmeans_com_height_alone", "logistic_regression", "hist_gradient_boosting",

@@ -50,6 +50,9 @@ class Probe:
     sensors: str = SensorProfile.REALISTIC
     steps: int = STEPS  # the plan's footsteps
     stop_steps: int | None = STOP_STEPS  # None: every trial runs to the end of its plan
+    #: (models folder, task): a trained model chooses the strategy in the loop
+    #: (``level_policy.cached_policy``) instead of the analytic bounds; None: the bounds
+    policy: tuple[str, str] | None = None
 
 
 def push_times(gait: str, phases: int) -> list[float]:
@@ -82,7 +85,13 @@ class WalkFork:
 
     def __init__(self, probe: Probe):
         self.probe = probe
-        self.base = Episode(probe_config(probe, 1.0))  # the impulse is set per trial, before the push starts
+        policy = None
+        if probe.policy is not None:
+            from pushlab.analysis.level_policy import cached_policy
+
+            policy = cached_policy(*probe.policy)
+        # the impulse is set per trial, before the push starts
+        self.base = Episode(probe_config(probe, 1.0), push_level_policy=policy)
         while self.base.world.t < probe.time_s - self.LEAD_S and self.base.tick():
             pass
 

@@ -1,36 +1,46 @@
-"""The classifier in the control loop: a trained push model as the controller's level policy.
+"""The classifier in the control loop: a trained model as the controller's strategy policy.
 
-``push_level_policy(models_dir)`` returns a function from the sensed impact (the horizontal COM
-velocity change over the push, m/s; the feature ``impact_dv``) to a push level, for
-``WalkingOptions.push_level_policy``. It needs a push model whose selected features are exactly
-``["impact_dv"]``: the controller cannot compute the post-push window features mid-push.
-Without a ``model_id`` it uses the store's promoted push model (``pushlab promote``, the one the
-classifier service serves), and the newest push model only when none is promoted.
+``push_level_policy(models_dir, task=...)`` returns a function from the sensed impact (the
+horizontal COM velocity change over the push, m/s; the feature ``impact_dv``, known about 30 ms
+after the push starts) to a push level (a ``push`` model) or a strategy need (a ``strategy``
+model), for ``WalkingOptions.push_level_policy``; the supervisor turns either into a strategy
+(``recovery.supervisor.LEVEL_STRATEGY`` / ``NEED_STRATEGY``). It needs a model whose selected
+features are exactly ``["impact_dv"]`` (``pushlab train --features impact_dv``): the controller
+cannot compute the post-push window features mid-push. Without a ``model_id`` it uses the
+store's promoted model of the task (``pushlab promote``, the one the classifier service serves),
+and the task's newest model only when none is promoted.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable
 
 from pushlab.analysis.model_store import ModelStore, latest_by_task
 
 IMPACT_FEATURE = "impact_dv"
+#: The tasks whose models can choose the strategy in the loop.
+POLICY_TASKS: tuple[str, ...] = ("push", "strategy")
 
 
-def push_level_policy(models_dir: str | os.PathLike, model_id: str | None = None) -> Callable[[float], str]:
+def push_level_policy(models_dir: str | os.PathLike, model_id: str | None = None,
+                      task: str = "push") -> Callable[[float], str]:
+    if task not in POLICY_TASKS:
+        raise ValueError(f"a policy comes from a {' or '.join(POLICY_TASKS)} model, not {task!r}")
     store = ModelStore(models_dir)
-    promoted = store.promoted().get("push")
+    promoted = store.promoted().get(task)
     if model_id is not None or promoted is not None:
         model = store.load(model_id or promoted)
     else:
         latest = latest_by_task(store.load_all())
-        if "push" not in latest:
-            raise ValueError(f"no push model in {os.fspath(models_dir)!r}: train one with `pushlab train --task push`")
-        model = latest["push"]
-    if model.task != "push" or list(model.features) != [IMPACT_FEATURE]:
+        if task not in latest:
+            raise ValueError(f"no {task} model in {os.fspath(models_dir)!r}: train one with "
+                             f"`pushlab train --task {task} --features {IMPACT_FEATURE}`")
+        model = latest[task]
+    if model.task not in POLICY_TASKS or list(model.features) != [IMPACT_FEATURE]:
         raise ValueError(
-            f"model {model.id} uses {list(model.features)}; "
+            f"model {model.id} ({model.task}) uses {list(model.features)}; "
             f"the controller can sense only {IMPACT_FEATURE!r} in the loop"
         )
 
@@ -39,3 +49,9 @@ def push_level_policy(models_dir: str | os.PathLike, model_id: str | None = None
 
     predict.model_id = model.id  # type: ignore[attr-defined]
     return predict
+
+
+@functools.lru_cache(maxsize=4)
+def cached_policy(models_dir: str, task: str) -> Callable[[float], str]:
+    """``push_level_policy`` loaded once per process (a map's worker runs many trials)."""
+    return push_level_policy(models_dir, task=task)

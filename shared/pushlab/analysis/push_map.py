@@ -62,6 +62,10 @@ class MapSettings:
     tolerance_dv: float = TOLERANCE_DV_MPS
     edge_factors: tuple[float, ...] = EDGE_FACTORS
     steps: int = STEPS  # the plan's footsteps (the walk continues after the pass criterion)
+    #: A models folder whose ``policy_task`` model chooses the strategy in the loop (None: the
+    #: analytic bounds), see ``level_policy``.
+    policy_models: str | None = None
+    policy_task: str = "strategy"
 
     def __post_init__(self) -> None:
         if self.gait not in GAITS:
@@ -76,6 +80,14 @@ class MapSettings:
             raise ValueError(f"unknown strategy set {self.strategies!r}")
         if self.sensors not in SensorProfile.__members__.values():
             raise ValueError(f"unknown sensor profile {self.sensors!r}")
+        if self.policy_models is not None:
+            from pushlab.analysis.level_policy import push_level_policy
+
+            push_level_policy(self.policy_models, task=self.policy_task)  # a usable model, or ValueError now
+
+    @property
+    def policy(self) -> tuple[str, str] | None:
+        return None if self.policy_models is None else (self.policy_models, self.policy_task)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -148,6 +160,9 @@ class CellTask:
     bracket: tuple[float, float]
     tolerance_dv: float = TOLERANCE_DV_MPS
     edge_factors: tuple[float, ...] = EDGE_FACTORS
+    #: The edge pushes are these factors of this impulse (N s; another map's cell, so that two
+    #: maps' success rates are over the same pushes); None: of the cell's own largest recovered.
+    edge_base_ns: float | None = None
 
 
 def measure_cell(task: CellTask, run_trial: Trial | None = None) -> dict:
@@ -156,10 +171,12 @@ def measure_cell(task: CellTask, run_trial: Trial | None = None) -> dict:
     probe = task.probe
     impulse, dv = largest_recoverable_impulse(probe, task.bracket, task.tolerance_dv, run_trial=run_trial)
     try_push = trial if run_trial is None else run_trial
+    own = task.edge_base_ns is None
+    base = impulse if own else task.edge_base_ns
     edge = []
-    for factor in task.edge_factors if impulse > 0.0 else ():
-        ok, got = (True, dv) if factor == 1.0 else try_push(probe, factor * impulse)
-        edge.append({"factor": factor, "impulse_ns": factor * impulse, "dv_mps": got, "recovered": ok})
+    for factor in task.edge_factors if base > 0.0 else ():
+        ok, got = (True, dv) if own and factor == 1.0 else try_push(probe, factor * base)
+        edge.append({"factor": factor, "impulse_ns": factor * base, "dv_mps": got, "recovered": ok})
     return {
         "direction_deg": probe.angle_deg,
         "phase_s": probe.time_s,
@@ -181,8 +198,9 @@ class MapPlan:
     labels: dict[tuple[float, float], dict] = field(default_factory=dict)  # (direction, time) -> fields
 
 
-def plan_map(settings: MapSettings) -> MapPlan:
-    """Every cell's task and labels (runs the unpushed walk once)."""
+def plan_map(settings: MapSettings, edge_of: dict | None = None) -> MapPlan:
+    """Every cell's task and labels (runs the unpushed walk once). ``edge_of``: another map (of
+    the same grid) whose cells' largest recovered impulses the edge pushes are factors of."""
     from pushlab.control.controller import WalkingController  # z_c of the gait, as the controller uses it
 
     z_c = WalkingController(settings.gait, steps=0).z_c
@@ -191,6 +209,7 @@ def plan_map(settings: MapSettings) -> MapPlan:
     times = push_times(settings.gait, settings.phases)
     phases = phases_of(nominal_walk(settings.gait, settings.sensors, settings.steps), times)
     plan = MapPlan(settings, z_c, phases)
+    base = edge_bases(edge_of, settings) if edge_of is not None else {}
     for angle in directions(settings.directions):
         u = (math.cos(math.radians(angle)), math.sin(math.radians(angle)))
         standing = bounds(z_c, angle, double_support=True, step_width=step_width).as_dv()
@@ -198,9 +217,10 @@ def plan_map(settings: MapSettings) -> MapPlan:
             offset = ph.cp_offset[0] * u[0] + ph.cp_offset[1] * u[1]
             analytic = bounds(z_c, angle, ph.support == Support.DOUBLE, step_width).as_dv(offset)
             probe = Probe(settings.gait, settings.strategies, ph.time_s, angle, settings.sensors, settings.steps,
-                          settings.steps_after)
+                          settings.steps_after, policy=settings.policy)
             bracket = first_bracket(analytic[ANALYTIC_KEYS[0]], mass, 0.5 * standing[ANALYTIC_KEYS[0]])
-            plan.tasks.append(CellTask(probe, bracket, settings.tolerance_dv, settings.edge_factors))
+            plan.tasks.append(CellTask(probe, bracket, settings.tolerance_dv, settings.edge_factors,
+                                       base.get((angle, ph.time_s))))
             plan.labels[(angle, ph.time_s)] = {
                 "relative_direction": relative_direction(angle, ph.stance),
                 "support": ph.support,
@@ -210,6 +230,45 @@ def plan_map(settings: MapSettings) -> MapPlan:
                 "analytic": {k: analytic[k] for k in ANALYTIC_KEYS},
             }
     return plan
+
+
+def edge_bases(other: dict, settings: MapSettings) -> dict[tuple[float, float], float]:
+    """``(direction, push time) -> largest recovered impulse`` of another map's cells; ValueError
+    unless it has this map's gait and grid."""
+    times = push_times(settings.gait, settings.phases)
+    if (other.get("gait") != settings.gait or other.get("directions_deg") != directions(settings.directions)
+            or [round(t, 3) for t in other.get("phases_s", [])] != times):
+        raise ValueError("the edge map must have the same gait, directions and phases as this one")
+    return {(c["direction_deg"], c["phase_s"]): float(c["max_impulse_ns"]) for c in other["cells"]}
+
+
+def compare_cells(result: dict, other: dict, tolerance_dv: float = TOLERANCE_DV_MPS) -> dict:
+    """Cell by cell, this map against another of the same grid: the largest recovered push (better
+    / worse by more than ``tolerance_dv``, or level) and the edge pushes' success rates."""
+    theirs = {(c["direction_deg"], c["phase_s"]): c for c in other["cells"]}
+    cells, better, worse = [], 0, 0
+    for c in result["cells"]:
+        o = theirs.get((c["direction_deg"], c["phase_s"]))
+        if o is None:
+            continue
+        d = c["max_dv_mps"] - o["max_dv_mps"]
+        better += d > tolerance_dv
+        worse += d < -tolerance_dv
+        cells.append({"direction_deg": c["direction_deg"], "phase_s": c["phase_s"], "dv_mps": c["max_dv_mps"],
+                      "other_dv_mps": o["max_dv_mps"], "success_rate": c["success_rate"],
+                      "other_success_rate": o["success_rate"]})
+    rates = [(c["success_rate"], c["other_success_rate"]) for c in cells
+             if c["success_rate"] is not None and c["other_success_rate"] is not None]
+    return {
+        "cells": cells,
+        "n": len(cells),
+        "better": int(better),
+        "worse": int(worse),
+        "level": len(cells) - int(better) - int(worse),
+        "mean_success_rate": float(np.mean([r[0] for r in rates])) if rates else None,
+        "other_mean_success_rate": float(np.mean([r[1] for r in rates])) if rates else None,
+        "same_edge_pushes": bool(result.get("edge_from")),
+    }
 
 
 def froude(dv_mps: float, z_com_m: float) -> float:
@@ -236,6 +295,7 @@ def assemble(plan: MapPlan, measured: list[dict]) -> dict:
         "gait": s.gait,
         "sensors": str(s.sensors),
         "strategies": str(s.strategies),
+        "strategy_policy": "analytic bounds" if s.policy is None else f"{s.policy_task} model in {s.policy_models}",
         "z_com_m": plan.z_com_m,
         "settings": s.to_dict(),
         "directions_deg": directions(s.directions),
@@ -251,5 +311,5 @@ def assemble(plan: MapPlan, measured: list[dict]) -> dict:
     }
 
 
-__all__ = ["EDGE_FACTORS", "STEPS_AFTER", "CellTask", "MapPlan", "MapSettings", "Phase", "assemble", "directions",
-           "froude", "measure_cell", "phases_of", "plan_map", "relative_direction"]
+__all__ = ["EDGE_FACTORS", "STEPS_AFTER", "CellTask", "MapPlan", "MapSettings", "Phase", "assemble", "compare_cells",
+           "directions", "edge_bases", "froude", "measure_cell", "phases_of", "plan_map", "relative_direction"]

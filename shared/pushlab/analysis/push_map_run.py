@@ -99,11 +99,13 @@ def run_cells(tasks: list[CellTask], workers: int | None = None, scheduler: str 
 
 
 def push_map(settings: MapSettings, workers: int | None = None, scheduler: str | None = None,
-             progress: bool | None = None, runner: CellRunner | None = None) -> dict:
+             progress: bool | None = None, runner: CellRunner | None = None,
+             edge_of: dict | None = None) -> dict:
     """Measure a map (``push_map.assemble``'s object, with its wall time, where it ran and which
-    controller it measured: ``BUILT_IN``, or ``runner.controller``)."""
+    controller it measured: ``BUILT_IN``, or ``runner.controller``). ``edge_of``: another map
+    whose cells' impulses the edge pushes are factors of (``push_map.plan_map``)."""
     start = time.perf_counter()
-    plan = plan_map(settings)
+    plan = plan_map(settings, edge_of)
     bar = Progress(len(plan.tasks), enabled=progress)
     try:
         measured = run_cells(plan.tasks, workers, scheduler, bar.update, runner)

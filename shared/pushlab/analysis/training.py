@@ -28,6 +28,7 @@ import functools
 import hashlib
 import io
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -303,9 +304,10 @@ def _subset(y: np.ndarray, fraction: float) -> np.ndarray:
     return np.sort(np.asarray(keep, dtype=int))
 
 
-def learning_curve(d: _Data, ranking: str, seed: int, fractions=CURVE_FRACTIONS) -> list[dict]:
-    """Held-out accuracy of the whole pipeline (selection and K-means refitted) and of the
-    supervised ceilings, trained on growing shares of the training episodes."""
+def learning_curve(d: _Data, ranking: str, seed: int, fractions=CURVE_FRACTIONS,
+                   fixed: np.ndarray | None = None) -> list[dict]:
+    """Held-out accuracy of the whole pipeline (selection, unless ``fixed`` features, and K-means
+    refitted) and of the supervised ceilings, trained on growing shares of the training episodes."""
     out = []
     for f in fractions:
         sub = _subset(d.ytr, f)
@@ -313,7 +315,7 @@ def learning_curve(d: _Data, ranking: str, seed: int, fractions=CURVE_FRACTIONS)
         labels = clustered_classes(ytr)
         point: dict = {"n_train": int(len(sub)), "fraction": f}
         if len(labels) >= 2:
-            _, idx, _ = choose_features(Xtr, ytr, labels, ranking, seed)
+            idx = fixed if fixed is not None else choose_features(Xtr, ytr, labels, ranking, seed)[1]
             point["kmeans"] = _reference_kmeans(Xtr[:, idx], ytr, d.Xte[:, idx], d.yte, labels, seed,
                                                 scaled=True)["accuracy"]
         else:
@@ -435,14 +437,23 @@ def train(
     seed: int = 0,
     figures: FigureWriter | None = None,
     curve_png: str | Path | None = None,
+    features: Sequence[str] | None = None,
 ) -> tuple[Model, Path | None]:
     """Train and evaluate one model; save it when ``models`` is given, with the figures that
     ``figures`` writes (none without a writer) and the learning curve's PNG (also written to
-    ``curve_png`` when given)."""
+    ``curve_png`` when given). ``features``: use exactly these (no selection; e.g. what the
+    controller can sense in the loop)."""
     t0 = time.perf_counter()
     F.check_task(task)
     d = _load(task, dataset, test_dataset)
     rank, idx, sweep = choose_features(d.Xtr, d.ytr, d.labels, ranking, seed)
+    fixed = None
+    if features:
+        unknown = [f for f in features if f not in d.names]
+        if unknown:
+            raise ValueError(f"unknown features {unknown} for task {task!r}; one of {list(d.names)}")
+        idx = fixed = np.asarray([d.names.index(f) for f in features], dtype=int)
+        sweep = []
     fit = _fit_selected(d.Xtr[:, idx], d.ytr, d.labels, seed)
     mean, scale, train_acc = fit[0], fit[1], fit[4]
     store = ModelStore(models) if models is not None else None
@@ -452,9 +463,10 @@ def train(
     held = scores(d.yte, pred["label"], pred["cluster"], Zte, d.every_class) | {"classes": d.every_class}
     split_name = "test_dataset" if test_dataset is not None else f"every {TEST_EVERY}th seed per class"
     model.metrics = _metrics(d, held, train_acc, rank, sweep, split_name, ranking)
-    model.metrics["selection"] = f"{ranking} (supervised: ranks and picks k with the training labels)"
+    model.metrics["selection"] = (f"fixed by the caller: {list(features)}" if fixed is not None else
+                                  f"{ranking} (supervised: ranks and picks k with the training labels)")
     model.metrics["references"] = _references(task, d, idx, ranking, seed)
-    model.metrics["learning_curve"] = learning_curve(d, ranking, seed)
+    model.metrics["learning_curve"] = learning_curve(d, ranking, seed, fixed=fixed)
     model.meta = _meta(dataset, test_dataset, seed, t0)
     png = learning_curve_png(model.metrics["learning_curve"], task, len(d.split.test))
     if curve_png is not None:

@@ -21,10 +21,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from pushlab.analysis.features import EARLY_S, REGION_WINDOW_S
-from pushlab.vocabulary import RECOVERY_STRATEGIES, Region
+from pushlab.vocabulary import FALL_NEED, RECOVERY_STRATEGIES, Region
 
 OUTSIDE = Region.OUTSIDE
-FALL = "fall"
+FALL = FALL_NEED
 STRATEGY_NEEDS: tuple[str, ...] = (*(str(s) for s in RECOVERY_STRATEGIES), FALL)
 
 

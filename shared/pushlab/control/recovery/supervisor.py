@@ -40,12 +40,16 @@ from pushlab.control.tuning import (
     REDECIDE_CONE_DEG,
     STEP_RECHECK_S,
 )
-from pushlab.vocabulary import PushLevel, Strategy, StrategySet
+from pushlab.vocabulary import FALL_NEED, PushLevel, Strategy, StrategySet
 
 #: The strategy a predicted push level asks for (the level policy, instead of the analytic bounds).
 LEVEL_STRATEGY = {PushLevel.LOW: Strategy.ANKLE, PushLevel.MEDIUM: Strategy.HIP,
                   PushLevel.MEDIUM_HIGH: Strategy.STEP, PushLevel.HIGH: Strategy.STEP}
-#: Sensed impact (horizontal COM velocity change over the push, m/s) -> push level.
+#: The strategy a predicted strategy need asks for (a strategy model as the policy); a predicted
+#: fall asks for the strongest there is.
+NEED_STRATEGY = {Strategy.ANKLE.value: Strategy.ANKLE, Strategy.HIP.value: Strategy.HIP,
+                 Strategy.STEP.value: Strategy.STEP, FALL_NEED: Strategy.STEP}
+#: Sensed impact (horizontal COM velocity change over the push, m/s) -> a push level or a strategy need.
 LevelPolicy = Callable[[float], str]
 
 
@@ -243,11 +247,12 @@ class RecoverySupervisor:
         return []
 
     def _decide_by_level(self, obs: Observation, view: RecoveryView, direction: np.ndarray) -> list[Action]:
-        """The level policy: the classifier's push level picks the strategy (capped by the set)."""
+        """The level policy: the classifier's push level (or strategy need) picks the strategy,
+        capped by the set."""
         impact = float(np.hypot(*(obs.com_vel - self.s.vel_before)))
         level = self.level_policy(impact)
         self.predicted_levels.append((obs.t, impact, level))
-        want = LEVEL_STRATEGY.get(level, Strategy.ANKLE)
+        want = LEVEL_STRATEGY.get(level) or NEED_STRATEGY.get(level, Strategy.ANKLE)
         while want != Strategy.ANKLE and want not in self.allowed:
             want = Strategy.HIP if want == Strategy.STEP else Strategy.ANKLE
         if want == Strategy.STEP:
