@@ -118,7 +118,8 @@ def test_the_same_cell_on_a_dask_cluster_on_loopback(tiny_map):
 
 def test_a_strategy_model_in_the_loop_on_the_same_cells_and_pushes(tiny_map, tmp_path):
     """A strategy-need model that always answers ``ankle`` chooses the strategy in every trial: the
-    map recovers less than the analytic choice (which steps), over the same edge pushes."""
+    cell (0 deg at 2.0 s, one of the tiny map's) recovers less than with the analytic choice,
+    which steps, and fewer of the same edge pushes."""
     from pushlab.analysis.model import Model
     from pushlab.analysis.model_store import ModelStore
 
@@ -129,7 +130,7 @@ def test_a_strategy_model_in_the_loop_on_the_same_cells_and_pushes(tiny_map, tmp
         centroids=[[0.0]], cluster_labels=["ankle"], labels=["ankle"]))
     analytic_dir, analytic = tiny_map
     out = tmp_path / "map"
-    args = ["map", *TINY, "--directions", "2", "--phases", "2", "--workers", "2", "--out", str(out), "--json",
+    args = ["map", *TINY, "--directions", "1", "--phases", "1", "--workers", "1", "--out", str(out), "--json",
             "--strategy-from-classifier", str(models), "--edge-from", str(analytic_dir), "--compare", str(analytic_dir)]
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
@@ -141,10 +142,12 @@ def test_a_strategy_model_in_the_loop_on_the_same_cells_and_pushes(tiny_map, tmp
         other = theirs[(c["direction_deg"], c["phase_s"])]
         assert [e["impulse_ns"] for e in c["success"]] == pytest.approx(
             [e["impulse_ns"] for e in other["success"]])  # the analytic map's edge pushes
+    (cell,) = result["cells"]
+    assert (cell["direction_deg"], cell["phase_s"]) == (0.0, 2.0)
     cmp = result["compare"]
-    assert cmp["n"] == 4 and cmp["same_edge_pushes"] and cmp["better"] == 0 and cmp["worse"] >= 1
+    assert cmp["n"] == 1 and cmp["same_edge_pushes"] and cmp["better"] == 0
     assert cmp["mean_success_rate"] < cmp["other_mean_success_rate"]
-    assert sum(c["max_dv_mps"] for c in result["cells"]) < sum(c["max_dv_mps"] for c in analytic["cells"])
+    assert cell["max_dv_mps"] < theirs[(0.0, 2.0)]["max_dv_mps"]
 
 
 def test_a_map_refuses_a_policy_model_the_loop_cannot_feed(tmp_path, capsys):

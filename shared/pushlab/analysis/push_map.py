@@ -234,12 +234,14 @@ def plan_map(settings: MapSettings, edge_of: dict | None = None) -> MapPlan:
 
 def edge_bases(other: dict, settings: MapSettings) -> dict[tuple[float, float], float]:
     """``(direction, push time) -> largest recovered impulse`` of another map's cells; ValueError
-    unless it has this map's gait and grid."""
-    times = push_times(settings.gait, settings.phases)
-    if (other.get("gait") != settings.gait or other.get("directions_deg") != directions(settings.directions)
-            or [round(t, 3) for t in other.get("phases_s", [])] != times):
-        raise ValueError("the edge map must have the same gait, directions and phases as this one")
-    return {(c["direction_deg"], c["phase_s"]): float(c["max_impulse_ns"]) for c in other["cells"]}
+    unless it has this map's gait and every one of its cells."""
+    bases = {(c["direction_deg"], c["phase_s"]): float(c["max_impulse_ns"]) for c in other.get("cells", [])}
+    missing = [(a, t) for a in directions(settings.directions) for t in push_times(settings.gait, settings.phases)
+               if (a, t) not in bases]
+    if other.get("gait") != settings.gait or missing:
+        raise ValueError(f"the edge map must be of the {settings.gait} gait and hold every cell of this one "
+                         f"(missing: {missing[:4]})")
+    return bases
 
 
 def compare_cells(result: dict, other: dict, tolerance_dv: float = TOLERANCE_DV_MPS) -> dict:
