@@ -63,7 +63,8 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     add_episode_arguments(p)
     p.add_argument("--via-zenoh", action="store_true", help="run it through local sim + controller services")
     p.add_argument("--strategy-from-classifier", metavar="MODELS_DIR", default=None,
-                   help="let the trained push model's predicted level choose the strategy (in-process)")
+                   help="let a trained model (--policy-task) choose the strategy (in-process)")
+    add_policy_task_argument(p, "push")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--record", metavar="FILE.rrd", default=None,
                    help="also write the episode's Rerun recording (what `pushlab serve recorder` writes; "
@@ -81,10 +82,20 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     c = sub.add_parser("compare-strategy-choice",
                        help="recovery with the analytic strategy choice vs the classifier's predicted level")
     c.add_argument("--models", required=True, metavar="DIR")
+    add_policy_task_argument(c, "push")
     c.add_argument("--gait", choices=GAIT_NAMES, default=DEFAULT_GAIT)
     c.add_argument("--steps", type=int, default=12)
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=_compare_choice)
+
+
+def add_policy_task_argument(p: argparse.ArgumentParser, default: str) -> None:
+    """``--policy-task``: which task's model chooses the strategy (``level_policy.POLICY_TASKS``)."""
+    from pushlab.analysis.level_policy import POLICY_TASKS
+
+    p.add_argument("--policy-task", choices=POLICY_TASKS, default=default,
+                   help=f"the model's task: push (its level picks the strategy) or strategy (the predicted "
+                        f"strategy need; default {default})")
 
 
 def add_boundary_plot_arguments(b: argparse.ArgumentParser) -> None:
@@ -136,7 +147,7 @@ def _walk(args: argparse.Namespace) -> int:
             from pushlab.analysis.level_policy import push_level_policy
 
             try:
-                policy = push_level_policy(args.strategy_from_classifier)
+                policy = push_level_policy(args.strategy_from_classifier, task=args.policy_task)
             except (ValueError, OSError) as exc:
                 print(f"pushlab walk: {exc}", file=sys.stderr)
                 return 2
@@ -258,13 +269,15 @@ def format_boundary(result: dict) -> str:
 COMPARE_TIMES_S = (2.0, 2.2, 2.4, 2.6, 2.8)  # five phases of a step of the default gait
 
 
-def compare_strategy_choice(models: str, gait: str = DEFAULT_GAIT, steps: int = 12) -> dict:
-    """Recovered pushes (each level at five phases, from behind) with each strategy choice."""
+def compare_strategy_choice(models: str, gait: str = DEFAULT_GAIT, steps: int = 12, task: str = "push") -> dict:
+    """Recovered pushes (each level at five phases, from behind) with each strategy choice, what
+    the model predicted and how long after the push's start it was asked (ms)."""
     from pushlab.analysis.level_policy import push_level_policy
     from pushlab.episode.runner import Episode
 
-    policy = push_level_policy(models)
-    out: dict = {"gait": gait, "model_id": policy.model_id, "analytic": {}, "classifier": {}, "predicted": {}}
+    policy = push_level_policy(models, task=task)
+    out: dict = {"gait": gait, "model_id": policy.model_id, "policy_task": task, "analytic": {}, "classifier": {},
+                 "predicted": {}, "query_after_push_ms": []}
     for level in PUSH_LEVEL_NAMES:
         for name, pol in (("analytic", None), ("classifier", policy)):
             ok = 0
@@ -273,7 +286,9 @@ def compare_strategy_choice(models: str, gait: str = DEFAULT_GAIT, steps: int = 
                 r = ep.run()
                 ok += bool(r.summary()["pushes"][0]["recovered"])
                 if pol is not None:
-                    out["predicted"].setdefault(level, []).extend(lv for _, _, lv in ep.controller.predicted_levels[:1])
+                    first = ep.controller.predicted_levels[:1]
+                    out["predicted"].setdefault(level, []).extend(lv for _, _, lv in first)
+                    out["query_after_push_ms"].extend(1e3 * (tq - t) for tq, _, _ in first)
             out[name][level] = ok
     for name in ("analytic", "classifier"):
         out[name]["total"] = sum(out[name][lv] for lv in PUSH_LEVEL_NAMES)
@@ -283,7 +298,7 @@ def compare_strategy_choice(models: str, gait: str = DEFAULT_GAIT, steps: int = 
 
 def _compare_choice(args: argparse.Namespace) -> int:
     try:
-        result = compare_strategy_choice(args.models, args.gait, args.steps)
+        result = compare_strategy_choice(args.models, args.gait, args.steps, args.policy_task)
     except (ValueError, OSError) as exc:
         print(f"pushlab compare-strategy-choice: {exc}", file=sys.stderr)
         return 2
@@ -291,7 +306,11 @@ def _compare_choice(args: argparse.Namespace) -> int:
         print(json.dumps(result))
         return 0
     n = result["trials_per_level"]
-    print(f"recovered pushes of {n} per level ({result['gait']}, model {result['model_id']})")
+    print(f"recovered pushes of {n} per level ({result['gait']}, {result['policy_task']} model {result['model_id']})")
     for name in ("analytic", "classifier"):
         print(f"  {name:10s} " + ", ".join(f"{k} {v}" for k, v in result[name].items()))
+    lat = result["query_after_push_ms"]
+    if lat:
+        print(f"  the model was asked {min(lat):.0f}-{max(lat):.0f} ms after the push started "
+              f"(median {sorted(lat)[len(lat) // 2]:.0f})")
     return 0
