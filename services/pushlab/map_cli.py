@@ -78,6 +78,10 @@ def format_map(result: dict) -> str:
                      f"{cmp['level']} level (largest recovered push, +-{result['settings']['tolerance_dv']} m/s); "
                      f"edge success {rate(cmp['mean_success_rate'])} against {rate(cmp['other_mean_success_rate'])}"
                      + (" (the same pushes)" if cmp["same_edge_pushes"] else " (each around its own edge)"))
+        fair = cmp.get("recovered_without_others_maxima")
+        if fair:
+            lines.append(f"  without the other map's own maxima (recovered there by construction): "
+                         f"{fair[0]} against {fair[1]} of {fair[2]} pushes recovered")
     return "\n".join(lines)
 
 

@@ -147,6 +147,7 @@ def test_a_strategy_model_in_the_loop_on_the_same_cells_and_pushes(tiny_map, tmp
     cmp = result["compare"]
     assert cmp["n"] == 1 and cmp["same_edge_pushes"] and cmp["better"] == 0
     assert cmp["mean_success_rate"] < cmp["other_mean_success_rate"]
+    assert cmp["recovered_without_others_maxima"][2] == 1  # the 1.3 x push; the 1.0 x is the analytic's own
     assert cell["max_dv_mps"] < theirs[(0.0, 2.0)]["max_dv_mps"]
 
 

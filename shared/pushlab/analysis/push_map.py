@@ -261,6 +261,17 @@ def compare_cells(result: dict, other: dict, tolerance_dv: float = TOLERANCE_DV_
                       "other_success_rate": o["success_rate"]})
     rates = [(c["success_rate"], c["other_success_rate"]) for c in cells
              if c["success_rate"] is not None and c["other_success_rate"] is not None]
+    # The other map's own largest recovered push is recovered by construction: without it, the
+    # two maps' outcomes on the same pushes compare fairly.
+    fair = [0, 0, 0]
+    if result.get("edge_from") and not other.get("edge_from"):
+        for c in result["cells"]:
+            o = theirs.get((c["direction_deg"], c["phase_s"]))
+            for e, eo in zip(c["success"], o["success"] if o else [], strict=False):
+                if eo["factor"] != 1.0:
+                    fair[0] += bool(e["recovered"])
+                    fair[1] += bool(eo["recovered"])
+                    fair[2] += 1
     return {
         "cells": cells,
         "n": len(cells),
@@ -270,6 +281,8 @@ def compare_cells(result: dict, other: dict, tolerance_dv: float = TOLERANCE_DV_
         "mean_success_rate": float(np.mean([r[0] for r in rates])) if rates else None,
         "other_mean_success_rate": float(np.mean([r[1] for r in rates])) if rates else None,
         "same_edge_pushes": bool(result.get("edge_from")),
+        # recovered of the same edge pushes but the other map's own maxima: (this, other, pushes)
+        "recovered_without_others_maxima": fair if fair[2] else None,
     }
 
 
