@@ -32,7 +32,9 @@ def _per_direction(result: dict, key: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _describe(result: dict) -> str:
-    return f"{result['gait']} gait, {result['sensors']} sensors, strategies {result['strategies']}"
+    policy = result.get("strategy_policy", "analytic bounds")
+    chosen = "" if policy == "analytic bounds" else f", chosen by a {policy.split(' model in ')[0]} model"
+    return f"{result['gait']} gait, {result['sensors']} sensors, strategies {result['strategies']}{chosen}"
 
 
 def _polar(ax: Axes, result: dict, compare: dict | None) -> None:
@@ -50,7 +52,8 @@ def _polar(ax: Axes, result: dict, compare: dict | None) -> None:
         for key, style, text in (("min_by_direction", "-", "weakest"), ("max_by_direction", "--", "strongest")):
             theta, r = _per_direction(compare, key)
             ax.plot(theta, r, color="0.45", linestyle=style, linewidth=1.1, marker=".",
-                    label=f"compare: {text} ({compare['gait']}, {compare['sensors']}, {compare['strategies']})")
+                    label=f"compare: {text} ({compare['strategies']}, "
+                          f"{compare.get('strategy_policy', 'analytic bounds').split(' in ')[0]})")
     ax.set_thetagrids(range(0, 360, 45), [_WORLD_WORDS.get(d if d <= 180 else d - 360, "") for d in range(0, 360, 45)],
                       fontsize=6.5)
     ax.set_rlabel_position(157.5)
