@@ -94,7 +94,8 @@ def _check_figures(path: Path) -> None:
     from rerun.chunk import RrdReader
 
     entities = {str(c.entity_path) for c in RrdReader(str(path)).stream().to_chunks()}
-    for e in ("/train/by_cluster", "/train/by_label", "/test/by_cluster", "/centroids", "/confusion"):
+    for e in ("/train/by_cluster", "/train/by_label", "/test/by_cluster", "/centroids", "/confusion",
+              "/learning_curve/kmeans", "/learning_curve/logistic_regression"):
         assert e in entities, (e, entities)
 
 

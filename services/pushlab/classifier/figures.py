@@ -54,7 +54,8 @@ def _log_confusion(rec, rr, model: Model, conf: np.ndarray, held: dict) -> None:
 
 
 def record_figures(path: Path, model: Model, Ztr, ytr, ctr, Zte, yte, cte, held: dict) -> None:
-    """Write ``path`` (.rrd): train/test points by cluster and by label, centroids, confusion."""
+    """Write ``path`` (.rrd): train/test points by cluster and by label, centroids, confusion, and
+    the learning curve (``learning_curve/*`` on the ``training_episodes`` timeline)."""
     import rerun as rr
 
     rec = rr.RecordingStream(APP_ID, recording_id=model.id)
@@ -69,10 +70,25 @@ def record_figures(path: Path, model: Model, Ztr, ytr, ctr, Zte, yte, cte, held:
     rec.log("centroids", rr.Points2D(cen, colors=_colors(np.arange(len(cen))), labels=model.cluster_labels,
                                      radii=0.15))
     _log_confusion(rec, rr, model, np.asarray(held["confusion"]), held)
+    _log_learning_curve(rec, rr, model.metrics.get("learning_curve") or [])
     rec.flush()
     rec.disconnect()  # closes the file before the model folder is renamed into place
     write_confusion_png(path.parent / CONFUSION_PNG, model, held)
     write_pca_png(path.parent / PCA_PNG, model, (Ztr, ytr, ctr), (Zte, yte, cte), held)
+
+
+#: The learning curve's series: K-means and the two supervised ceilings (``training.learning_curve``).
+CURVE_SERIES: tuple[str, ...] = ("kmeans", "logistic_regression", "hist_gradient_boosting")
+
+
+def _log_learning_curve(rec, rr, curve: list[dict]) -> None:
+    """Held-out accuracy per series against the number of training episodes (its own timeline)."""
+    for name in CURVE_SERIES:
+        points = [(p["n_train"], p[name]) for p in curve if p.get(name) is not None]
+        if points:
+            n, acc = zip(*points, strict=True)
+            rec.send_columns(f"learning_curve/{name}", indexes=[rr.TimeColumn("training_episodes", sequence=n)],
+                             columns=rr.Scalars.columns(scalars=np.asarray(acc, dtype=float)))
 
 
 def _scores_line(held: dict) -> str:
