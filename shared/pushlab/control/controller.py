@@ -24,10 +24,10 @@ import numpy as np
 from pushlab import robot
 from pushlab.config import CONTACT_FRACTION, CONTROL_HZ, GAITS, GRAVITY, SAFE_MARGIN_M, Gait
 from pushlab.control.estimation.estimator import Estimate, StateEstimator
-from pushlab.control.footsteps import other, swing_sole
+from pushlab.control.footsteps import Phase, other, swing_sole
 from pushlab.control.frames import horizontal_accel, trunk_roll_pitch
 from pushlab.control.heading import HeadingControl
-from pushlab.control.pattern import WalkPattern
+from pushlab.control.pattern import PatternBlend, WalkPattern
 from pushlab.control.posture import (
     ANKLE_PITCH,
     ANKLE_ROLL,
@@ -40,8 +40,15 @@ from pushlab.control.posture import (
     left_share,
     stand_pose,
 )
-from pushlab.control.recovery.hip import HipPlan, HipStrategy
-from pushlab.control.recovery.step import capture_swing, replan, swing_lift, touchdown_swing
+from pushlab.control.recovery.hip import HipStrategy
+from pushlab.control.recovery.step import (
+    CaptureTiming,
+    blends,
+    replan,
+    start_capture,
+    swing_lift,
+    touchdown_swing,
+)
 from pushlab.control.recovery.supervisor import (
     BodyModel,
     CaptureStep,
@@ -58,6 +65,7 @@ from pushlab.control.tuning import (
     KP_LEG,
     RECOVERY_DS_ANKLE_GAIN,
     RECOVERY_FORCE_GAIN,
+    REPLAN_BLEND_S,
     STEP_STANCE_ANKLE_KP,
     TOUCHDOWN_FRACTION,
 )
@@ -120,6 +128,8 @@ class WalkingController:
         self.heading = HeadingControl(self.opt.gains.heading, self.dt)
         self._touchdown_n = TOUCHDOWN_FRACTION * self.geo.mass * GRAVITY  # a sole carrying this has landed
         self._state: Estimate | None = None
+        self.timing = CaptureTiming(self.dt)  # step timing adaptation of capture steps
+        self._ref_blend = PatternBlend(REPLAN_BLEND_S)  # the trunk target's lag behind a restarted pattern
         self.estimator = StateEstimator(self.dt)
 
     @property
@@ -212,8 +222,8 @@ class WalkingController:
         """The pelvis target under the COM pattern; the trunk-to-COM offset is learnt while walking."""
         if not self.supervisor.recovering:
             self.com_offset[:2] += (self.dt / COM_ADAPT_S) * (com - self._com_cmd_prev)
-        base = np.array([com_ref_xy[0] - self.com_offset[0], com_ref_xy[1] - self.com_offset[1],
-                         self.gait.hip_height])
+        xy = com_ref_xy - self.com_offset[:2] - self._ref_blend.step(self.dt)  # lagging a restarted pattern
+        base = np.array([xy[0], xy[1], self.gait.hip_height])
         self._com_cmd_prev = com_ref_xy.copy()
         return base
 
@@ -255,13 +265,16 @@ class WalkingController:
             if state.foot_force[i] > self._touchdown_n:
                 self.feet[leg][:2] = state.foot_pos[i][:2]
 
-    def _replan(self, swing_phase, state: Estimate) -> None:
+    def _replan(self, swing_phase: Phase, state: Estimate, transfer: list[Phase] | None = None,
+                blend: bool = True, restart: bool = True) -> None:
+        """Re-plan; the pattern restarts from the measured COM state (``blend``: gradually)."""
         steps_left = max(0, self.steps_planned - self.steps_completed - 1)
         i = self.pattern.phase_index
-        self.pattern.replace_plan(replan(self.plan, i, swing_phase, self.gait, self.speed, steps_left), i)
+        self.pattern.replace_plan(replan(self.plan, i, swing_phase, self.gait, self.speed, steps_left, transfer), i)
         zmp = None if state.zmp is None else np.asarray(state.zmp)
-        # the pattern restarts from the measured COM state (the ankle strategy's first move)
-        self.pattern.preview.reset(np.asarray(state.com[:2]), np.asarray(state.com_vel[:2]), zmp)
+        if restart:  # with blend, the trunk target's lag behind the restarted pattern
+            self._ref_blend.restart(*self.pattern.restart(np.asarray(state.com[:2]), np.asarray(state.com_vel[:2]),
+                                                          zmp, blend))
 
     def _early_touchdown(self, t: float, state: Estimate) -> None:
         """A swing that meets the floor early lands there and then: a capture step always, a planned
@@ -277,30 +290,38 @@ class WalkingController:
             return
         landed = np.asarray(state.foot_pos[i][:2], dtype=float)
         self._anchor_feet(state)
-        self._replan(touchdown_swing(ph, t, self.feet[ph.stance][:2].copy(), landed), state)
+        self._replan(touchdown_swing(ph, t, self.feet[ph.stance][:2].copy(), landed), state,
+                     blend=self.timing.step is not None)
         self._soft_ankle_until = min(self._soft_ankle_until, t)
 
     # -- recovery --------------------------------------------------------------------------------
     def _recovery_tick(self, t: float, state: Estimate, com: np.ndarray) -> None:
         pattern = self.pattern.preview.state  # the pattern at time t
         xi_ref = pattern[:, 0] + pattern[:, 1] / self.omega
-        com_vel = np.asarray(state.com_vel[:2])
-        ph = self.pattern.phase
+        com_vel, ph = np.asarray(state.com_vel[:2]), self.pattern.phase
+        xi_err = com + com_vel / self.omega - xi_ref
+        self.timing.dcm.update(xi_err + xi_ref, xi_err, not self.supervisor.recovering)
         obs = Observation(t, horizontal_accel(state.base_quat, state.accel), pattern[:, 2],
-                          com + com_vel / self.omega - xi_ref, com_vel, ph.kind == "single", ph.recovery)
+                          xi_err, com_vel, ph.kind == "single", ph.recovery)
         for action in self.supervisor.transition(obs, self):
             if isinstance(action, CaptureStep):
                 self._capture_step(t, state, action.xi_err)
             else:
-                self._start_hip(t, action)
-
-    def _start_hip(self, t: float, plan: HipPlan) -> None:
-        self.hip.start(t, plan)
+                self.hip.start(t, action)
+        # step timing adaptation of a running capture step; the walk after it re-planned
+        if (new := self.timing.tick(self.pattern, t, self.omega, self.gait)) is not None:
+            self._replan(new, state, restart=False)
+            self._soft_ankle_until = new.t1
 
     def _capture_step(self, t: float, state: Estimate, xi_err: np.ndarray) -> None:
+        i = self.pattern.phase_index
+        if self.timing.running(i):
+            return  # this swing already is one
         self._anchor_feet(state)
-        swing_phase = capture_swing(self.plan, self.pattern.phase_index, t, self.feet, self.gait, xi_err, self.omega)
-        self._replan(swing_phase, state)
+        transfer, swing_phase, self.timing.step = start_capture(self.plan, i, t, self.feet, self.gait, xi_err,
+                                                                self.omega, state.foot_force, self.geo.mass * GRAVITY)
+        blend = blends(self.plan, i, swing_phase, self.timing.step)
+        self._replan(swing_phase, state, transfer, blend=blend)
         self._soft_ankle_until = swing_phase.t1
         self.recovery_steps += 1
         self.hip.active = False

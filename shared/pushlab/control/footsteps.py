@@ -32,6 +32,7 @@ class Phase:
     swing_to: np.ndarray | None = None  # single support: swing sole target (x, y)
     recovery: bool = False  # a step inserted by the step strategy
     swing_z0: float = 0.0  # height of the swing sole when the phase starts (a re-planned swing)
+    lift: float | None = None  # swing apex, m (None: the gait's, or a capture step's)
 
     @property
     def duration(self) -> float:

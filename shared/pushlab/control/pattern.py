@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from pushlab.config import Gait
-from pushlab.control.footsteps import FootstepPlan, Phase, plan_walk
+from pushlab.control.footsteps import FootstepPlan, Phase, plan_walk, swing_profile
 from pushlab.control.preview import PreviewController, preview_gains
 from pushlab.control.tuning import FOLLOW_LANDING_MIN_M, PREVIEW_HORIZON_S
 
@@ -51,6 +51,16 @@ class WalkPattern:
         self.phase_index = index
         self.rebuild_reference()
 
+    def restart(self, com_xy: np.ndarray, com_vel_xy: np.ndarray, zmp_xy: np.ndarray | None,
+                report: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """The COM pattern restarts from a measured state; returns its jump (position, velocity),
+        zero unless ``report``."""
+        old = self.preview.state[:, :2].copy()
+        self.preview.reset(com_xy, com_vel_xy, zmp_xy)
+        if not report:
+            return np.zeros(2), np.zeros(2)
+        return self.preview.state[:, 0] - old[:, 0], self.preview.state[:, 1] - old[:, 1]
+
     def follow_landing(self, i: int, leg: str, landed: np.ndarray) -> np.ndarray | None:
         """A planned step landed off its target (after a slip or a push): the plan and the
         pattern translate by the landing error, so the walk goes on from where the robot is.
@@ -72,3 +82,34 @@ class WalkPattern:
         self.preview.state[:, 0] += delta
         self.rebuild_reference()
         return delta
+
+
+class PatternBlend:
+    """What a target still lags a restarted pattern by, faded out with continuous position and
+    velocity: offset(s) = (dp + dv s) (1 - h(s / T)), h the minimum-jerk profile."""
+
+    def __init__(self, duration: float):
+        self.duration = duration
+        self.dp = np.zeros(2)
+        self.dv = np.zeros(2)
+        self.age = duration
+
+    def _at(self, age: float) -> tuple[np.ndarray, np.ndarray]:
+        if age >= self.duration:
+            return np.zeros(2), np.zeros(2)
+        s = age / self.duration
+        h, _ = swing_profile(s)
+        dh = 30.0 * s * s * (1.0 - s) ** 2 / self.duration
+        base = self.dp + self.dv * age
+        return base * (1.0 - h), self.dv * (1.0 - h) - base * dh
+
+    def restart(self, dp: np.ndarray, dv: np.ndarray) -> None:
+        """The pattern jumped by ``dp`` (position) and ``dv`` (velocity): carry it over from here."""
+        off, vel = self._at(self.age)
+        self.dp, self.dv, self.age = off + dp, vel + dv, 0.0
+
+    def step(self, dt: float) -> np.ndarray:
+        """This tick's offset (then one period older)."""
+        off, _ = self._at(self.age)
+        self.age += dt
+        return off

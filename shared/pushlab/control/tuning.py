@@ -46,17 +46,41 @@ REDECIDE_CONE_DEG = 60.0
 RECOVERY_DS_ANKLE_GAIN = 1.0
 #: While recovering, the weight-split (foot force difference) control runs this many times faster.
 RECOVERY_FORCE_GAIN = 3.0
+#: Swing apex of a capture step, m.
+RECOVERY_SWING_HEIGHT_M = 0.04
+#: The trunk target joins a pattern restarted from the measured COM over this time, s.
+REPLAN_BLEND_S = 0.15
+#: Capture steps per push, at most.
+MAX_RECOVERY_STEPS = 4
 #: Double support after a capture step (the weight moves over the new sole), s.
 RECOVERY_DS_S = 0.45
 #: After a capture step and its double support: stand this long before walking on, s.
 PAUSE_AFTER_STEP_S = 0.5
-#: Swing apex of a capture step, m.
-RECOVERY_SWING_HEIGHT_M = 0.04
-#: Capture steps per push, at most.
-MAX_RECOVERY_STEPS = 4
-#: Swing duration of a capture step, s.
-MIN_RECOVERY_SWING_S = 0.25
+#: A capture step lifted from double support on a sole carrying more than this fraction of the
+#: weight waits for a weight transfer of TRANSFER_S first, s.
+TRANSFER_LOAD = 0.3
+TRANSFER_S = 0.08
+#: Swing duration of a capture step lifted in double support, before its first solve, s.
 MAX_RECOVERY_SWING_S = 0.40
+#: Shortest swing of a capture step redirected early in a swing, s.
+MIN_RECOVERY_SWING_S = 0.25
+#: Step timing adaptation acts on capture steps decided from this fraction of a swing on.
+ADJUST_FROM = 0.5
+#: ... when the capture-point error's cosine with the step's direction is at least this.
+ADJUST_MIN_FORWARD = 0.0
+#: Step timing adaptation: the swing lands no sooner than this from now, s ...
+MIN_REMAINING_SWING_S = 0.06
+#: ... nor faster than this average sole speed over what is left of its way, m/s ...
+MAX_SWING_SPEED_MPS = 1.5
+#: ... nor later than this past its nominal touchdown, s.
+SWING_SLACK_S = 0.05
+#: Time constant of the low-pass on the DCM the touchdown is solved from (touchdown impacts), s.
+DCM_FILTER_S = 0.02
+#: The touchdown is no longer re-solved this close to it, s.
+ADJUST_FREEZE_S = 0.03
+#: A solved touchdown closer than these to the current one (m, s) leaves the swing as it is.
+ADJUST_DEADBAND_M = 0.01
+ADJUST_DEADBAND_S = 0.01
 #: Fraction of the weight on a swing sole that means it has landed.
 TOUCHDOWN_FRACTION = 0.15
 #: A swing that meets the floor is taken as landed only past this fraction of its duration.

@@ -15,8 +15,8 @@ from pushlab.control.heading import HeadingControl
 from pushlab.control.pattern import WalkPattern
 from pushlab.control.posture import HIP_YAW, LEG_SLICE, LegIK, PostureModel, left_share, stand_pose
 from pushlab.control.recovery.capturability import MAX_STEP_LENGTH_M
-from pushlab.control.recovery.step import capture_swing, replan, touchdown_swing
-from pushlab.control.tuning import MAX_RECOVERY_SWING_S, PAUSE_AFTER_STEP_S, RECOVERY_DS_S
+from pushlab.control.recovery.step import blends, capture_swing, replan, retime_swing, start_capture, touchdown_swing
+from pushlab.control.tuning import MAX_RECOVERY_SWING_S, PAUSE_AFTER_STEP_S, RECOVERY_DS_S, TRANSFER_S
 from pushlab.vocabulary import Support
 
 GAIT = GAITS["normal"]
@@ -90,29 +90,87 @@ def test_a_landing_off_target_translates_plan_feet_and_pattern_together():
     assert pat.follow_landing(i, "right", landed + 0.001) is None  # within the dead band
 
 
-def test_a_capture_step_moves_the_foothold_by_the_grown_capture_point_error_within_reach():
+def test_a_capture_step_from_double_support_lifts_the_next_leg_toward_the_grown_error_within_reach():
+    plan = plan_walk(GAIT, 6, 0.25)
+    i = next(k for k, p in enumerate(plan.phases) if p.kind == "single") - 1  # the double support before
+    nxt, feet, omega = plan.phases[i + 1], feet0(), math.sqrt(GRAVITY / 0.667)
+    t = plan.phases[i].t0 + 0.1
+    unloaded = {"left": 0.9, "right": 0.1}
+    (small,), nominal = capture_swing(plan, i, t, feet, GAIT, np.array([0.01, 0.0]), omega, unloaded)
+    (big,), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.5, 0.0]), omega, unloaded)
+    assert small.recovery and small.stance == nxt.stance and small.t0 == t
+    assert np.array_equal(nominal, nxt.swing_to)
+    assert small.swing_to[0] - nxt.swing_to[0] == pytest.approx(0.01 * math.exp(omega * small.duration))
+    assert big.swing_to[0] - feet[nxt.stance][0] == pytest.approx(MAX_STEP_LENGTH_M)
+    assert small.duration == pytest.approx(MAX_RECOVERY_SWING_S)
+
+
+def test_a_sideways_push_toward_the_loading_sole_steps_that_sole_out_after_a_weight_transfer():
+    plan = plan_walk(GAIT, 6, 0.25)
+    i = next(k for k, p in enumerate(plan.phases) if p.kind == "single") - 1
+    nxt, feet = plan.phases[i + 1], feet0()
+    toward = 1.0 if nxt.stance == "left" else -1.0
+    t = plan.phases[i].t0 + 0.1
+    loads = {"left": 0.5, "right": 0.5}
+    (transfer, swing), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.0, 0.05 * toward]), 3.8, loads)
+    assert swing.stance != nxt.stance  # the loading sole steps, outward
+    assert toward * (swing.swing_to[1] - feet[nxt.stance][1]) > 0.0
+    assert transfer.kind == "double" and transfer.duration == pytest.approx(TRANSFER_S)
+    assert np.allclose(transfer.zmp_to, feet[swing.stance][:2]) and swing.t0 == pytest.approx(t + TRANSFER_S)
+
+
+def test_a_retimed_swing_keeps_its_sole_where_it_is_and_lands_on_the_new_target_at_the_new_time():
+    plan = plan_walk(GAIT, 6, 0.25)
+    ph = next(p for p in plan.phases if p.kind == "single")
+    t = ph.t0 + 0.25
+    target = ph.swing_to + np.array([0.08, -0.03])
+    new = retime_swing(ph, t, ph.t1 - 0.1, target, GAIT.swing_height)
+    _, before = swing_sole(ph, t, GAIT.swing_height)
+    _, after = swing_sole(new, t, GAIT.swing_height)
+    assert np.allclose(before, after)  # no jump of the swing sole
+    assert new.t1 == pytest.approx(ph.t1 - 0.1) and new.recovery and new.stance == ph.stance
+    _, landing = swing_sole(new, new.t1, GAIT.swing_height)
+    assert np.allclose(landing[:2], target) and landing[2] == pytest.approx(0.0)
+
+
+def test_late_in_a_swing_a_forward_push_retimes_it_and_a_backward_one_redirects_it():
     plan = plan_walk(GAIT, 6, 0.25)
     i = next(k for k, p in enumerate(plan.phases) if p.kind == "single")
-    ph, feet, omega = plan.phases[i], feet0(), math.sqrt(GRAVITY / 0.667)
-    t = ph.t0 + 0.3 * ph.duration
-    small = capture_swing(plan, i, t, feet, GAIT, np.array([0.01, 0.0]), omega)
-    big = capture_swing(plan, i, t, feet, GAIT, np.array([0.5, 0.0]), omega)
-    assert small.recovery and small.stance == ph.stance and small.t0 == t
-    assert small.swing_to[0] - ph.swing_to[0] == pytest.approx(0.01 * math.exp(omega * small.duration))
-    assert big.swing_to[0] - feet[ph.stance][0] == pytest.approx(MAX_STEP_LENGTH_M)
-    assert small.duration <= MAX_RECOVERY_SWING_S and small.swing_z0 > 0.0  # redirected in the air
+    ph, feet, omega, weight = plan.phases[i], feet0(), math.sqrt(GRAVITY / 0.667), 300.0
+    t = ph.t0 + 0.7 * ph.duration
+    forces = [300.0, 0.0] if ph.stance == "left" else [0.0, 300.0]
+    _, fwd, adjusted = start_capture(plan, i, t, feet, GAIT, np.array([0.05, 0.0]), omega, forces, weight)
+    assert adjusted is not None and adjusted.index == i and fwd.t1 == pytest.approx(ph.t1)  # solved every tick
+    assert blends(plan, i, fwd, adjusted)
+    _, back, none = start_capture(plan, i, t, feet, GAIT, np.array([-0.05, 0.0]), omega, forces, weight)
+    assert none is None and back.t0 == pytest.approx(t) and back.swing_to[0] < ph.swing_to[0]  # redirected
+    assert not blends(plan, i, back, none)
+
+
+def test_only_an_outward_step_from_double_support_blends_the_trunk_target():
+    plan = plan_walk(GAIT, 6, 0.25)
+    i = next(k for k, p in enumerate(plan.phases) if p.kind == "single") - 1
+    nxt, feet = plan.phases[i + 1], feet0()
+    toward = 1.0 if nxt.stance == "left" else -1.0
+    t, loads = plan.phases[i].t0 + 0.1, {"left": 0.5, "right": 0.5}
+    (*_, out), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.0, 0.05 * toward]), 3.8, loads)
+    (*_, ahead), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.05, 0.0]), 3.8, loads)
+    assert out.stance != nxt.stance and blends(plan, i, out, None)
+    assert ahead.stance == nxt.stance and not blends(plan, i, ahead, None)
 
 
 def test_the_walk_is_replanned_after_a_capture_step_with_its_double_support_and_pause():
     plan = plan_walk(GAIT, 6, 0.25)
-    i = next(k for k, p in enumerate(plan.phases) if p.kind == "single")
-    swing = capture_swing(plan, i, plan.phases[i].t0 + 0.1, feet0(), GAIT, np.array([0.05, 0.0]), 3.8)
+    i = next(k for k, p in enumerate(plan.phases) if p.kind == "single") - 1
+    (swing,), _ = capture_swing(plan, i, plan.phases[i].t0 + 0.1, feet0(), GAIT, np.array([0.05, 0.0]), 3.8,
+                                {"left": 0.9, "right": 0.1})
     new = replan(plan, i, swing, GAIT, 0.25, steps_left=3)
     assert new.phases[:i] == plan.phases[:i] and new.phases[i] is swing
     ds = new.phases[i + 1]
     assert ds.kind == "double" and ds.duration == pytest.approx(RECOVERY_DS_S)
     assert sum(p.kind == "single" for p in new.phases[i + 1:]) >= 3
     assert new.end_time > swing.t1 + RECOVERY_DS_S + PAUSE_AFTER_STEP_S
+    assert all(a.t1 == pytest.approx(b.t0) for a, b in zip(new.phases[i:], new.phases[i + 1:], strict=False))
 
 
 def test_an_early_touchdown_cuts_the_swing_where_it_landed():
