@@ -7,7 +7,7 @@ import json
 import sys
 
 from pushlab.analysis.boundary import STEPS, TOLERANCE_DV_MPS
-from pushlab.analysis.level_policy import POLICY_TASKS
+from pushlab.analysis.level_policy import DEFAULT_POLICY_TASK, POLICY_TASKS
 from pushlab.analysis.push_map import EDGE_FACTORS, STEPS_AFTER, MapSettings, compare_cells, edge_bases
 from pushlab.config import DEFAULT_GAIT, GAIT_NAMES
 from pushlab.vocabulary import STRATEGY_SET_NAMES, StrategySet
@@ -35,8 +35,9 @@ def register(sub, serve_sub) -> None:
     m.add_argument("--strategy-from-classifier", default=None, metavar="MODELS_DIR",
                    help="a trained model (--policy-task, features exactly impact_dv) chooses the strategy in "
                         "the loop instead of the analytic bounds")
-    m.add_argument("--policy-task", choices=POLICY_TASKS, default="strategy",
-                   help="the task of the model that chooses the strategy (default strategy: the strategy need)")
+    m.add_argument("--policy-task", choices=POLICY_TASKS, default=DEFAULT_POLICY_TASK,
+                   help=f"the task of the model that chooses the strategy: push (its level) or strategy (the "
+                        f"strategy need; default {DEFAULT_POLICY_TASK})")
     m.add_argument("--edge-from", default=None, metavar="OTHER_DIR",
                    help="try the edge pushes at the factors of this map's cell impulses (the same pushes in "
                         "both maps, so their success rates compare)")
@@ -74,7 +75,8 @@ def format_map(result: dict) -> str:
     cmp = result.get("compare")
     if cmp:
         rate = lambda r: "-" if r is None else f"{r:.2f}"  # noqa: E731
-        lines.append(f"against {cmp['other']}: {cmp['n']} cells, {cmp['better']} better, {cmp['worse']} worse, "
+        lines.append(f"against {cmp['other']}: {cmp['n']} cells ({cmp['unmatched']} not in it), "
+                     f"{cmp['better']} better, {cmp['worse']} worse, "
                      f"{cmp['level']} level (largest recovered push, +-{result['settings']['tolerance_dv']} m/s); "
                      f"edge success {rate(cmp['mean_success_rate'])} against {rate(cmp['other_mean_success_rate'])}"
                      + (" (the same pushes)" if cmp["same_edge_pushes"] else " (each around its own edge)"))
@@ -118,9 +120,12 @@ def _map(args: argparse.Namespace) -> int:
     from pushlab.analysis.push_map_io import load_map, write_map
 
     try:
-        settings = _settings(args)
         _check(args)
+        settings = _settings(args)
         compare = load_map(args.compare) if args.compare else None  # checked before the long measurement
+        if compare is not None and (compare["gait"], compare.get("sensors")) != (settings.gait, settings.sensors):
+            raise ValueError(f"--compare {args.compare} is a map of the {compare['gait']} gait with "
+                             f"{compare.get('sensors')} sensors, this one {settings.gait} / {settings.sensors}")
         edge_of = load_map(args.edge_from) if args.edge_from else None
         if edge_of is not None:
             edge_bases(edge_of, settings)  # the same grid, or ValueError before measuring

@@ -64,7 +64,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p.add_argument("--via-zenoh", action="store_true", help="run it through local sim + controller services")
     p.add_argument("--strategy-from-classifier", metavar="MODELS_DIR", default=None,
                    help="let a trained model (--policy-task) choose the strategy (in-process)")
-    add_policy_task_argument(p, "push")
+    add_policy_task_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--record", metavar="FILE.rrd", default=None,
                    help="also write the episode's Rerun recording (what `pushlab serve recorder` writes; "
@@ -82,20 +82,20 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     c = sub.add_parser("compare-strategy-choice",
                        help="recovery with the analytic strategy choice vs the classifier's predicted level")
     c.add_argument("--models", required=True, metavar="DIR")
-    add_policy_task_argument(c, "push")
+    add_policy_task_argument(c)
     c.add_argument("--gait", choices=GAIT_NAMES, default=DEFAULT_GAIT)
     c.add_argument("--steps", type=int, default=12)
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=_compare_choice)
 
 
-def add_policy_task_argument(p: argparse.ArgumentParser, default: str) -> None:
+def add_policy_task_argument(p: argparse.ArgumentParser) -> None:
     """``--policy-task``: which task's model chooses the strategy (``level_policy.POLICY_TASKS``)."""
-    from pushlab.analysis.level_policy import POLICY_TASKS
+    from pushlab.analysis.level_policy import DEFAULT_POLICY_TASK, POLICY_TASKS
 
-    p.add_argument("--policy-task", choices=POLICY_TASKS, default=default,
+    p.add_argument("--policy-task", choices=POLICY_TASKS, default=DEFAULT_POLICY_TASK,
                    help=f"the model's task: push (its level picks the strategy) or strategy (the predicted "
-                        f"strategy need; default {default})")
+                        f"strategy need; default {DEFAULT_POLICY_TASK})")
 
 
 def add_boundary_plot_arguments(b: argparse.ArgumentParser) -> None:
@@ -269,12 +269,13 @@ def format_boundary(result: dict) -> str:
 COMPARE_TIMES_S = (2.0, 2.2, 2.4, 2.6, 2.8)  # five phases of a step of the default gait
 
 
-def compare_strategy_choice(models: str, gait: str = DEFAULT_GAIT, steps: int = 12, task: str = "push") -> dict:
+def compare_strategy_choice(models: str, gait: str = DEFAULT_GAIT, steps: int = 12, task: str | None = None) -> dict:
     """Recovered pushes (each level at five phases, from behind) with each strategy choice, what
     the model predicted and how long after the push's start it was asked (ms)."""
-    from pushlab.analysis.level_policy import push_level_policy
+    from pushlab.analysis.level_policy import DEFAULT_POLICY_TASK, push_level_policy
     from pushlab.episode.runner import Episode
 
+    task = task or DEFAULT_POLICY_TASK
     policy = push_level_policy(models, task=task)
     out: dict = {"gait": gait, "model_id": policy.model_id, "policy_task": task, "analytic": {}, "classifier": {},
                  "predicted": {}, "query_after_push_ms": []}

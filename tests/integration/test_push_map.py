@@ -131,12 +131,14 @@ def test_a_strategy_model_in_the_loop_on_the_same_cells_and_pushes(tiny_map, tmp
     analytic_dir, analytic = tiny_map
     out = tmp_path / "map"
     args = ["map", *TINY, "--directions", "1", "--phases", "1", "--workers", "1", "--out", str(out), "--json",
-            "--strategy-from-classifier", str(models), "--edge-from", str(analytic_dir), "--compare", str(analytic_dir)]
+            "--strategy-from-classifier", str(models), "--policy-task", "strategy",
+            "--edge-from", str(analytic_dir), "--compare", str(analytic_dir)]
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
         assert cli.main(args) == 0
     result = json.loads(printed.getvalue())
-    assert result["strategy_policy"] == f"strategy model in {models}"
+    assert result["strategy_policy"] == f"strategy model strategy-v001-test0000 in {models.resolve()}"
+    assert result["settings"]["policy_model_id"] == "strategy-v001-test0000"  # pinned for every worker
     theirs = {(c["direction_deg"], c["phase_s"]): c for c in analytic["cells"]}
     for c in result["cells"]:
         other = theirs[(c["direction_deg"], c["phase_s"])]
@@ -153,6 +155,6 @@ def test_a_strategy_model_in_the_loop_on_the_same_cells_and_pushes(tiny_map, tmp
 
 def test_a_map_refuses_a_policy_model_the_loop_cannot_feed(tmp_path, capsys):
     args = ["map", *TINY, "--directions", "1", "--phases", "1", "--out", str(tmp_path / "m"),
-            "--strategy-from-classifier", str(tmp_path / "no-models")]
+            "--strategy-from-classifier", str(tmp_path / "no-models"), "--policy-task", "strategy"]
     assert cli.main(args) == 2
     assert "no strategy model" in capsys.readouterr().err

@@ -177,3 +177,26 @@ def test_progress_is_silent_off_a_terminal(capsys):
 def test_settings_refuse_an_empty_grid():
     with pytest.raises(ValueError):
         MapSettings(directions=0)
+
+
+def test_compare_cells_pairs_edge_pushes_by_factor_and_says_when_they_were_the_same():
+    from pushlab.analysis.push_map import compare_cells
+
+    def cell(d, t, dv, edges):
+        return {"direction_deg": d, "phase_s": t, "max_dv_mps": dv, "success_rate": None,
+                "success": [{"factor": f, "impulse_ns": i, "recovered": ok} for f, i, ok in edges]}
+
+    other = {"gait": "normal", "sensors": "realistic",
+             "cells": [cell(0.0, 2.0, 0.5, [(0.9, 9.0, True), (1.0, 10.0, True), (1.1, 11.0, False)])]}
+    same = {"gait": "normal", "sensors": "realistic",
+            "cells": [cell(0.0, 2.0, 0.4, [(1.1, 11.0, True), (0.9, 9.0, True), (1.0, 10.0, False)]),
+                      cell(90.0, 2.0, 0.2, [])]}
+    cmp = compare_cells(same, other)
+    assert cmp["n"] == 1 and cmp["unmatched"] == 1 and cmp["worse"] == 1
+    assert cmp["same_edge_pushes"] and cmp["recovered_without_others_maxima"] == [2, 1, 2]  # 0.9 and 1.1 only
+    own = {"gait": "normal", "sensors": "realistic",
+           "cells": [cell(0.0, 2.0, 0.4, [(0.9, 7.2, True), (1.0, 8.0, True), (1.1, 8.8, False)])]}
+    assert not compare_cells(own, other)["same_edge_pushes"]  # its own edge: not the same pushes
+    assert compare_cells(own, other)["recovered_without_others_maxima"] is None
+    with pytest.raises(ValueError, match="gait"):
+        compare_cells(dict(own, gait="crouch2"), other)

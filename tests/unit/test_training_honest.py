@@ -70,5 +70,6 @@ def test_fixed_features_skip_the_selection(push_dataset):
     assert model.features == ["push_impulse"] and model.metrics["k_sweep"] == []
     assert model.metrics["selection"].startswith("fixed")
     assert model.metrics["held_out"]["accuracy"] > 0.9  # the impulse alone separates these pushes
-    with pytest.raises(ValueError, match="unknown features"):
-        training.train("push", push_dataset, features=["not_a_feature"])
+    for bad in (["not_a_feature"], [], ["push_impulse", "push_impulse"]):
+        with pytest.raises(ValueError, match="unknown features"):
+            training.train("push", push_dataset, features=bad)

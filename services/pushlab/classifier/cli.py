@@ -118,7 +118,7 @@ def _train(args) -> int:
     figures = None
     if not args.no_record:
         from pushlab.classifier.figures import record_figures as figures
-    features = [f.strip() for f in args.features.split(",") if f.strip()] if args.features else None
+    features = None if args.features is None else [f.strip() for f in args.features.split(",") if f.strip()]
     try:
         model, path = train(args.task, args.dataset, args.models, args.test_dataset, args.ranking, args.seed,
                             figures, curve_png=args.learning_curve, features=features)

@@ -79,6 +79,8 @@ def record_figures(path: Path, model: Model, Ztr, ytr, ctr, Zte, yte, cte, held:
 
 #: The learning curve's series: K-means and the two supervised ceilings (``training.learning_curve``).
 CURVE_SERIES: tuple[str, ...] = ("kmeans", "logistic_regression", "hist_gradient_boosting")
+#: The learning curve's timeline in the recording.
+CURVE_TIMELINE = "training_episodes"
 
 
 def _log_learning_curve(rec, rr, curve: list[dict]) -> None:
@@ -87,7 +89,7 @@ def _log_learning_curve(rec, rr, curve: list[dict]) -> None:
         points = [(p["n_train"], p[name]) for p in curve if p.get(name) is not None]
         if points:
             n, acc = zip(*points, strict=True)
-            rec.send_columns(f"learning_curve/{name}", indexes=[rr.TimeColumn("training_episodes", sequence=n)],
+            rec.send_columns(f"learning_curve/{name}", indexes=[rr.TimeColumn(CURVE_TIMELINE, sequence=n)],
                              columns=rr.Scalars.columns(scalars=np.asarray(acc, dtype=float)))
 
 

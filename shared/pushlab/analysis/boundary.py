@@ -50,9 +50,9 @@ class Probe:
     sensors: str = SensorProfile.REALISTIC
     steps: int = STEPS  # the plan's footsteps
     stop_steps: int | None = STOP_STEPS  # None: every trial runs to the end of its plan
-    #: (models folder, task): a trained model chooses the strategy in the loop
-    #: (``level_policy.cached_policy``) instead of the analytic bounds; None: the bounds
-    policy: tuple[str, str] | None = None
+    #: (absolute models folder, task, model id): that trained model chooses the strategy in the
+    #: loop (``level_policy.cached_policy``) instead of the analytic bounds; None: the bounds
+    policy: tuple[str, str, str] | None = None
 
 
 def push_times(gait: str, phases: int) -> list[float]:

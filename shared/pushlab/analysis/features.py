@@ -6,23 +6,25 @@ velocity and capture point, pelvis accelerometer and gyro: ``dataset.schema`` fi
 the log's sensor and estimate columns, never from ground truth), the controller's own plan
 (``support_ticks``, read only up to the end of a window) and, for the push, region and strategy
 tasks, what it was commanded (``gait``, ``speed``). Labels and the true push parameters are never
-read; the push instant is detected causally from the estimated COM velocity. The per-tick ZMP
+read; the push instant is detected causally from the estimated COM and its velocity and the
+measured ZMP. The per-tick ZMP
 region and strategy are label sources (ground truth / the controller's outcome): no feature reads them.
 
 - gait: a ``GAIT_WINDOW_S`` window starting anywhere in the walk (where: drawn from the row's
   ``seed``), per classified joint (hip pitch, knee, ankle pitch, both legs) mean, range, std and
-  peak velocity, ZMP sway and vertical-accelerometer spread. The commanded gait is not read, nor
+  peak velocity, the stance posture (each joint kind over its own leg's planned single stance),
+  ZMP sway and vertical-accelerometer spread. The commanded gait is not read, nor
   the estimated COM height (the commanded hip height read back: :func:`com_height` gives it to
   the reference that measures what it alone does).
 - push (level): the push tick ``t0`` is detected causally from the horizontal COM acceleration
   that the measured ZMP does not explain (a disturbance observer on the linear inverted
   pendulum, against the walk's own a step and a cycle earlier; :func:`detect_push`); over
   ``[t0, t0 + POST_PUSH_S]`` per joint range, mean, peak deviation from the unpushed gait (the same
-  joint one gait cycle earlier), peak velocity and settling time; the impact's COM velocity change
-  and impulse per unit mass, ZMP excursion from its reference, accelerometer and gyro peaks, capture-point margin, COM
-  velocity jump and drop; commanded gait and speed.
+  joint one gait cycle earlier), peak velocity and settling time; the impact's COM velocity
+  change and impulse per unit mass, ZMP excursion from its reference, accelerometer and gyro
+  peaks, capture-point margin, COM velocity jump and drop; commanded gait and speed.
 - region / strategy (predictive): nothing past ``t0 + EARLY_S``: joint angles at ``t0`` and their
-  peak deviation and velocity in the window, the impact, COM velocity change, accelerometer and
+  peak deviation and velocity in the window, the impact, COM velocity change, impulse, accelerometer and
   gyro peaks, capture point and ZMP against the reference at the window's end, the planned support
   at ``t0`` and how long it has lasted; commanded gait and speed. Their labels
   (``dataset.labels``) are counted from ``t0 + EARLY_S`` on: the features predict them.
@@ -243,8 +245,8 @@ def com_height(ep: Episode, where: float = 0.0) -> float:
 def stance_means(ep: Episode, w: slice) -> list[float]:
     """Mean angle of each leg joint kind (hip pitch, knee, ankle pitch) over the ticks of ``w``
     where its own leg is the planned single stance, both legs pooled: the stance posture, which
-    the swing (and so the walking speed) does not move. NaN-free: the window's mean without a
-    single-support tick."""
+    the swing (and so the walking speed) does not move. Without a single-support tick in ``w``,
+    the first leg's mean over the window."""
     q, sup = ep.q[w], ep.support[w]
     col = {j: i for i, j in enumerate(CLASSIFIED_JOINTS)}
     out = []

@@ -35,6 +35,7 @@ from pushlab.analysis.boundary import (
     push_times,
     trial,
 )
+from pushlab.analysis.level_policy import DEFAULT_POLICY_TASK, pinned
 from pushlab.config import DEFAULT_GAIT, GAITS, GRAVITY
 from pushlab.control.recovery.capturability import bounds
 from pushlab.vocabulary import SensorProfile, StrategySet, Support
@@ -63,9 +64,10 @@ class MapSettings:
     edge_factors: tuple[float, ...] = EDGE_FACTORS
     steps: int = STEPS  # the plan's footsteps (the walk continues after the pass criterion)
     #: A models folder whose ``policy_task`` model chooses the strategy in the loop (None: the
-    #: analytic bounds), see ``level_policy``.
+    #: analytic bounds), see ``level_policy``; the model is pinned when the settings are made.
     policy_models: str | None = None
-    policy_task: str = "strategy"
+    policy_task: str = DEFAULT_POLICY_TASK
+    policy_model_id: str | None = None
 
     def __post_init__(self) -> None:
         if self.gait not in GAITS:
@@ -80,14 +82,17 @@ class MapSettings:
             raise ValueError(f"unknown strategy set {self.strategies!r}")
         if self.sensors not in SensorProfile.__members__.values():
             raise ValueError(f"unknown sensor profile {self.sensors!r}")
-        if self.policy_models is not None:
-            from pushlab.analysis.level_policy import push_level_policy
-
-            push_level_policy(self.policy_models, task=self.policy_task)  # a usable model, or ValueError now
+        if self.policy_models is not None and self.policy_model_id is None:
+            # one model for every worker: an absolute folder and the id resolved now (or ValueError now)
+            folder, _, model_id = pinned(self.policy_models, self.policy_task)
+            object.__setattr__(self, "policy_models", folder)
+            object.__setattr__(self, "policy_model_id", model_id)
 
     @property
-    def policy(self) -> tuple[str, str] | None:
-        return None if self.policy_models is None else (self.policy_models, self.policy_task)
+    def policy(self) -> tuple[str, str, str] | None:
+        if self.policy_models is None:
+            return None
+        return self.policy_models, self.policy_task, str(self.policy_model_id)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -245,13 +250,21 @@ def edge_bases(other: dict, settings: MapSettings) -> dict[tuple[float, float], 
 
 
 def compare_cells(result: dict, other: dict, tolerance_dv: float = TOLERANCE_DV_MPS) -> dict:
-    """Cell by cell, this map against another of the same grid: the largest recovered push (better
-    / worse by more than ``tolerance_dv``, or level) and the edge pushes' success rates."""
+    """Cell by cell, this map against another (ValueError unless of the same gait and sensors):
+    the largest recovered push (better / worse by more than ``tolerance_dv``, or level) and the
+    edge pushes' outcomes. ``same_edge_pushes`` when every cell's edge pushes had the other's
+    impulses; then also the outcomes without the other map's own maxima (recovered there by
+    construction), the fair count."""
+    for key in ("gait", "sensors"):
+        if result.get(key) != other.get(key):
+            raise ValueError(f"cannot compare maps of different {key}: {result.get(key)!r} and {other.get(key)!r}")
     theirs = {(c["direction_deg"], c["phase_s"]): c for c in other["cells"]}
-    cells, better, worse = [], 0, 0
+    cells, unmatched, better, worse = [], 0, 0, 0
+    same, fair = True, [0, 0, 0]
     for c in result["cells"]:
         o = theirs.get((c["direction_deg"], c["phase_s"]))
         if o is None:
+            unmatched += 1
             continue
         d = c["max_dv_mps"] - o["max_dv_mps"]
         better += d > tolerance_dv
@@ -259,30 +272,30 @@ def compare_cells(result: dict, other: dict, tolerance_dv: float = TOLERANCE_DV_
         cells.append({"direction_deg": c["direction_deg"], "phase_s": c["phase_s"], "dv_mps": c["max_dv_mps"],
                       "other_dv_mps": o["max_dv_mps"], "success_rate": c["success_rate"],
                       "other_success_rate": o["success_rate"]})
+        mine = {e["factor"]: e for e in c["success"]}
+        yours = {e["factor"]: e for e in o["success"]}
+        same &= mine.keys() == yours.keys() and all(
+            math.isclose(mine[f]["impulse_ns"], yours[f]["impulse_ns"], rel_tol=1e-9) for f in mine)
+        for f in mine.keys() & yours.keys():
+            if f != 1.0:
+                fair[0] += bool(mine[f]["recovered"])
+                fair[1] += bool(yours[f]["recovered"])
+                fair[2] += 1
+    same = same and bool(cells)
     rates = [(c["success_rate"], c["other_success_rate"]) for c in cells
              if c["success_rate"] is not None and c["other_success_rate"] is not None]
-    # The other map's own largest recovered push is recovered by construction: without it, the
-    # two maps' outcomes on the same pushes compare fairly.
-    fair = [0, 0, 0]
-    if result.get("edge_from") and not other.get("edge_from"):
-        for c in result["cells"]:
-            o = theirs.get((c["direction_deg"], c["phase_s"]))
-            for e, eo in zip(c["success"], o["success"] if o else [], strict=False):
-                if eo["factor"] != 1.0:
-                    fair[0] += bool(e["recovered"])
-                    fair[1] += bool(eo["recovered"])
-                    fair[2] += 1
     return {
         "cells": cells,
         "n": len(cells),
+        "unmatched": unmatched,
         "better": int(better),
         "worse": int(worse),
         "level": len(cells) - int(better) - int(worse),
         "mean_success_rate": float(np.mean([r[0] for r in rates])) if rates else None,
         "other_mean_success_rate": float(np.mean([r[1] for r in rates])) if rates else None,
-        "same_edge_pushes": bool(result.get("edge_from")),
+        "same_edge_pushes": same,
         # recovered of the same edge pushes but the other map's own maxima: (this, other, pushes)
-        "recovered_without_others_maxima": fair if fair[2] else None,
+        "recovered_without_others_maxima": fair if same and fair[2] else None,
     }
 
 
@@ -310,7 +323,8 @@ def assemble(plan: MapPlan, measured: list[dict]) -> dict:
         "gait": s.gait,
         "sensors": str(s.sensors),
         "strategies": str(s.strategies),
-        "strategy_policy": "analytic bounds" if s.policy is None else f"{s.policy_task} model in {s.policy_models}",
+        "strategy_policy": ("analytic bounds" if s.policy is None
+                            else f"{s.policy_task} model {s.policy_model_id} in {s.policy_models}"),
         "z_com_m": plan.z_com_m,
         "settings": s.to_dict(),
         "directions_deg": directions(s.directions),

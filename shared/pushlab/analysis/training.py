@@ -446,14 +446,16 @@ def train(
     t0 = time.perf_counter()
     F.check_task(task)
     d = _load(task, dataset, test_dataset)
-    rank, idx, sweep = choose_features(d.Xtr, d.ytr, d.labels, ranking, seed)
     fixed = None
-    if features:
+    if features is None:
+        rank, idx, sweep = choose_features(d.Xtr, d.ytr, d.labels, ranking, seed)
+    else:
         unknown = [f for f in features if f not in d.names]
-        if unknown:
-            raise ValueError(f"unknown features {unknown} for task {task!r}; one of {list(d.names)}")
+        if unknown or not features or len(set(features)) != len(features):
+            raise ValueError(f"unknown features {unknown or list(features)} for task {task!r} (give each once); "
+                             f"one of {list(d.names)}")
+        rank, sweep = F.rank_features(d.Xtr, d.ytr, ranking, seed), []
         idx = fixed = np.asarray([d.names.index(f) for f in features], dtype=int)
-        sweep = []
     fit = _fit_selected(d.Xtr[:, idx], d.ytr, d.labels, seed)
     mean, scale, train_acc = fit[0], fit[1], fit[4]
     store = ModelStore(models) if models is not None else None
@@ -463,7 +465,7 @@ def train(
     held = scores(d.yte, pred["label"], pred["cluster"], Zte, d.every_class) | {"classes": d.every_class}
     split_name = "test_dataset" if test_dataset is not None else f"every {TEST_EVERY}th seed per class"
     model.metrics = _metrics(d, held, train_acc, rank, sweep, split_name, ranking)
-    model.metrics["selection"] = (f"fixed by the caller: {list(features)}" if fixed is not None else
+    model.metrics["selection"] = (f"fixed by the caller: {list(features or [])}" if fixed is not None else
                                   f"{ranking} (supervised: ranks and picks k with the training labels)")
     model.metrics["references"] = _references(task, d, idx, ranking, seed)
     model.metrics["learning_curve"] = learning_curve(d, ranking, seed, fixed=fixed)

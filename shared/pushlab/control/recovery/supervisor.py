@@ -40,15 +40,14 @@ from pushlab.control.tuning import (
     REDECIDE_CONE_DEG,
     STEP_RECHECK_S,
 )
-from pushlab.vocabulary import FALL_NEED, PushLevel, Strategy, StrategySet
+from pushlab.vocabulary import FALL_NEED, RECOVERY_STRATEGIES, PushLevel, Strategy, StrategySet
 
 #: The strategy a predicted push level asks for (the level policy, instead of the analytic bounds).
 LEVEL_STRATEGY = {PushLevel.LOW: Strategy.ANKLE, PushLevel.MEDIUM: Strategy.HIP,
                   PushLevel.MEDIUM_HIGH: Strategy.STEP, PushLevel.HIGH: Strategy.STEP}
 #: The strategy a predicted strategy need asks for (a strategy model as the policy); a predicted
 #: fall asks for the strongest there is.
-NEED_STRATEGY = {Strategy.ANKLE.value: Strategy.ANKLE, Strategy.HIP.value: Strategy.HIP,
-                 Strategy.STEP.value: Strategy.STEP, FALL_NEED: Strategy.STEP}
+NEED_STRATEGY = {**{s.value: s for s in RECOVERY_STRATEGIES}, FALL_NEED: RECOVERY_STRATEGIES[-1]}
 #: Sensed impact (horizontal COM velocity change over the push, m/s) -> a push level or a strategy need.
 LevelPolicy = Callable[[float], str]
 
