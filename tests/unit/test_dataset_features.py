@@ -298,3 +298,18 @@ def test_stance_means_read_each_leg_only_while_it_is_the_stance_leg():
     x = dict(zip(F.GAIT_FEATURES, F.episode_features("gait", row), strict=True))
     assert x["stance_knee_mean"] == pytest.approx(1.2)
     assert x["left_knee_mean"] < 1.0  # the whole-window mean mixes in the swing
+
+
+@pytest.mark.parametrize("protocol", ["paper", "contiguous"])
+def test_every_protocol_pushes_after_the_detector_arms(protocol):
+    """The detector arms one gait cycle after the plan's first step starts (``detect_push``); the
+    earliest push a protocol can draw (phase 0 of its first push step) is not before that."""
+    import dataclasses
+
+    from pushlab.analysis.dataset.episode_row import push_time
+    from pushlab.control.footsteps import FIRST_SHIFT_S, SETTLE_S
+
+    space = TrialSpace.for_protocol(protocol)
+    trial = draw_trials("push", 5, 1, space)[0]
+    earliest = push_time(dataclasses.replace(trial, push_step=min(space.push_step_range), phase=0.0))
+    assert earliest >= SETTLE_S + FIRST_SHIFT_S + F.CYCLE_S - 1e-9
