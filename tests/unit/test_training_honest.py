@@ -73,3 +73,14 @@ def test_fixed_features_skip_the_selection(push_dataset):
     for bad in (["not_a_feature"], [], ["push_impulse", "push_impulse"]):
         with pytest.raises(ValueError, match="unknown features"):
             training.train("push", push_dataset, features=bad)
+
+
+def test_region_labels_from_another_push_detector_are_refused(tmp_path):
+    from pushlab.analysis import features as F
+
+    store.atomic_write_json(tmp_path / store.MANIFEST, {"kind": "push", "seed": 1, "status": "complete"})
+    with pytest.raises(ValueError, match="push detector"):
+        training.check_detector("region", tmp_path)  # written before the manifest named its detector
+    training.check_detector("push", tmp_path)  # push-level labels do not count from the detection
+    store.atomic_write_json(tmp_path / store.MANIFEST, {"kind": "push", "seed": 1, "push_detector": F.PUSH_DETECTOR})
+    training.check_detector("region", tmp_path)

@@ -58,6 +58,9 @@ GAIT_WINDOW_S = 2.0
 #: walk's own at the same instant a step and a cycle earlier by as much (m/s^2). An unpushed walk
 #: at 0.2-0.3 m/s stays under 4 outside its swing starts; the weakest ball (1.5 m/s, 45 deg) gives 10.
 DETECT_RESIDUAL_MPS2 = 8.0
+#: Which push detector this is: a push dataset's manifest records it, since its region labels
+#: are counted from the detected push (``dataset.labels``); the older forward-gain rule had none.
+PUSH_DETECTOR = "unexplained-accel-v1"
 #: The walk's template is its largest value within this much of the same instant (s).
 TEMPLATE_TOLERANCE_S = 0.06
 #: The push's impulse is summed over this long after the detected tick (s; a ball acts for a few ms,

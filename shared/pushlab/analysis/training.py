@@ -246,7 +246,22 @@ class _Data:
     names: list[str]
 
 
+def check_detector(task: str, *datasets: str | Path | None) -> None:
+    """ValueError if a region dataset's labels were counted from another push detector than the
+    one its features use (a generated folder's manifest says which; a folder without a manifest
+    is taken as it is)."""
+    if task != "region":
+        return
+    for p in datasets:
+        manifest = dstore.read_manifest(Path(p)) if p is not None else None
+        if manifest is not None and manifest.get("push_detector") != F.PUSH_DETECTOR:
+            raise ValueError(f"{p}: its region labels were counted from the push detector "
+                             f"{manifest.get('push_detector') or 'before ' + F.PUSH_DETECTOR!r}, its features "
+                             f"use {F.PUSH_DETECTOR!r}: generate the dataset again")
+
+
 def _load(task: str, dataset: str | Path, test_dataset: str | Path | None) -> _Data:
+    check_detector(task, dataset, test_dataset)
     label_col = F.TASK_LABEL[task]
     rows = dstore.read_rows(Path(dataset))
     if test_dataset is not None:

@@ -27,6 +27,7 @@ from pushlab.analysis.dataset import store
 from pushlab.analysis.dataset.conditions import KINDS, Trial, TrialSpace, draw_trials
 from pushlab.analysis.dataset.episode_row import run_trial
 from pushlab.analysis.dataset.worker import die_with_parent
+from pushlab.analysis.features import PUSH_DETECTOR
 
 
 def run_trial_dict(trial: dict[str, Any]) -> dict[str, Any]:
@@ -189,6 +190,7 @@ def _start_manifest(out: Path, old: dict | None, kind: str, seed: int, trials: i
         "protocol": space.protocol,
         "status": "running",
         "core_sha256": core_fingerprint(),
+        "push_detector": PUSH_DETECTOR,  # the region labels count from the push it detects
         "rerun": bad,  # trial files found damaged on resume, run again
         "ignored_files": store.foreign_files(out),
     }
@@ -241,6 +243,9 @@ def _refuse_mixing(out: Path, old: dict | None, kind: str, seed: int, space: Tri
     old_protocol = (old.get("space") or {}).get("protocol", "paper")
     if old_protocol != space.protocol:
         raise ValueError(f"{out} holds the {old_protocol!r} protocol; refusing to mix in {space.protocol!r}")
+    if kind == "push" and old.get("push_detector") != PUSH_DETECTOR:
+        raise ValueError(f"{out} was labelled from the push detector {old.get('push_detector') or 'before it'!r}; "
+                         f"refusing to mix in rows labelled from {PUSH_DETECTOR!r} (generate into a new folder)")
     old_sensors = (old.get("space") or {}).get("sensors", space.sensors)
     if old_sensors != space.sensors:
         raise ValueError(f"{out} holds episodes of {old_sensors!r} sensors; refusing to mix in {str(space.sensors)!r}")
