@@ -8,6 +8,7 @@ predictions, never the run: every failure comes back as a short reason.
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -49,8 +50,12 @@ def ensure_model(models: Path, dataset: Path, trials: int, workers: int, timeout
         if rc != 0:
             return Outcome(False, f"promoting {have[-1]} failed ({_last_line(err)})")
         return Outcome(True, f"using model {have[-1]}", {"id": have[-1], "trained": False})
-    rc, out, err = _run(["dataset", "generate", "--kind", "push", "--out", str(dataset), "--trials", str(trials),
-                         "--workers", str(workers), "--no-progress", "--json"], timeout)
+    generate = ["dataset", "generate", "--kind", "push", "--out", str(dataset), "--trials", str(trials),
+                "--workers", str(workers), "--no-progress", "--json"]
+    rc, out, err = _run(generate, timeout)
+    if rc != 0 and "refusing to mix" in err:  # a cache written by other code (e.g. another push detector)
+        shutil.rmtree(dataset, ignore_errors=True)
+        rc, out, err = _run(generate, timeout)
     if rc != 0:
         return Outcome(False, f"dataset generation failed ({_last_line(err)})")
     rc, out, err = _run(["train", "--task", TASK, "--dataset", str(dataset), "--models", str(models),
