@@ -60,6 +60,7 @@ from pushlab.control.stabilizer import Stabilizer, StabilizerGains, StabilizerOu
 from pushlab.control.tuning import (
     COM_ADAPT_S,
     EARLY_TOUCHDOWN_FROM,
+    EARLY_TOUCHDOWN_MIN_STEP_M,
     HIP_TORQUE_USE,
     KD_LEG,
     KP_LEG,
@@ -283,6 +284,8 @@ class WalkingController:
         walking_step = Strategy.STEP in self.supervisor.allowed and self.supervisor.recovering
         if ph.kind != "single" or not (ph.recovery or walking_step):
             return
+        if not ph.recovery and float(np.hypot(*(ph.swing_to - ph.swing_from))) < EARLY_TOUCHDOWN_MIN_STEP_M:
+            return  # a planned step (nearly) in place lands when planned: it is near the floor throughout
         if t - ph.t0 < EARLY_TOUCHDOWN_FROM * ph.duration or t >= ph.t1:
             return
         i = robot.LEGS.index(other(ph.stance))

@@ -85,6 +85,9 @@ ADJUST_DEADBAND_S = 0.01
 TOUCHDOWN_FRACTION = 0.15
 #: A swing that meets the floor is taken as landed only past this fraction of its duration.
 EARLY_TOUCHDOWN_FROM = 0.4
+#: A planned step shorter than this is not cut short when it meets the floor (closing the stance
+#: after a capture step, each early touchdown re-planned another closing step and pause), m.
+EARLY_TOUCHDOWN_MIN_STEP_M = 0.06
 #: The hip torque limit used by the hip strategy, fraction of the joint's limit (per loaded hip).
 HIP_TORQUE_USE = 0.9
 #: The swing sole centre stays this far to its own side of the stance sole centre, m.
