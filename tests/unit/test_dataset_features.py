@@ -313,3 +313,10 @@ def test_every_protocol_pushes_after_the_detector_arms(protocol):
     trial = draw_trials("push", 5, 1, space)[0]
     earliest = push_time(dataclasses.replace(trial, push_step=min(space.push_step_range), phase=0.0))
     assert earliest >= SETTLE_S + FIRST_SHIFT_S + F.CYCLE_S - 1e-9
+
+
+def test_the_unexplained_acceleration_of_a_window_is_that_of_the_whole_episode():
+    ep = F.parse_episode(synthetic_row(spike_at=500))
+    whole = F.unexplained_accel(ep)
+    for lo, hi in ((0, 4), (1, 9), (500, 512), (T - 3, T + 5)):
+        np.testing.assert_array_equal(F.unexplained_accel(ep, lo, hi), whole[lo:hi])

@@ -308,20 +308,25 @@ def _delayed(a: np.ndarray, lag: int) -> np.ndarray:
     return out
 
 
-def unexplained_accel(ep: Episode) -> np.ndarray:
-    """(T, 2) horizontal COM acceleration that the measured ZMP does not explain: the estimated
-    COM acceleration minus the linear inverted pendulum's ``g / z (c - p)``. Without an external
-    force it is near zero (the ground reaction through the ZMP moves the COM); a push shows as
-    its force per unit mass, so its sum over the impact is the push's impulse per unit mass.
-    Without a measured ZMP (no contact) the acceleration itself is unexplained."""
+def unexplained_accel(ep: Episode, lo: int = 0, hi: int | None = None) -> np.ndarray:
+    """(hi - lo, 2) horizontal COM acceleration that the measured ZMP does not explain, ticks
+    ``lo`` to ``hi`` (default all): the estimated COM acceleration minus the linear inverted
+    pendulum's ``g / z (c - p)``. Without an external force it is near zero (the ground reaction
+    through the ZMP moves the COM); a push shows as its force per unit mass, so its sum over the
+    impact is the push's impulse per unit mass. Without a measured ZMP (no contact) the
+    acceleration itself is unexplained; tick 0 has no acceleration."""
+    hi = len(ep.t) if hi is None else min(hi, len(ep.t))
+    lo = max(0, min(lo, hi))
     dt = float(np.median(np.diff(ep.t)))
-    p = ep.zmp.copy()
+    com = ep.com[lo:hi]
+    p = ep.zmp[lo:hi].copy()
     none = ~np.isfinite(p).all(axis=1)
-    p[none] = ep.com[none, :2]
-    acc = np.zeros((len(ep.t), 2))
-    acc[1:] = np.diff(ep.com_vel[:, :2], axis=0) / dt
-    omega2 = GRAVITY / np.maximum(ep.com[:, 2], MIN_COM_HEIGHT_M)
-    return acc - omega2[:, None] * (ep.com[:, :2] - p)
+    p[none] = com[none, :2]
+    acc = np.zeros((hi - lo, 2))
+    first = max(lo, 1)
+    acc[first - lo:] = np.diff(ep.com_vel[first - 1 : hi, :2], axis=0) / dt
+    omega2 = GRAVITY / np.maximum(com[:, 2], MIN_COM_HEIGHT_M)
+    return acc - omega2[:, None] * (com[:, :2] - p)
 
 
 def _gait_template(mag: np.ndarray, ep: Episode) -> np.ndarray:
@@ -377,7 +382,7 @@ def push_impulse(ep: Episode, k0: int, last: int | None = None) -> np.ndarray:
     end = k0 + 1 + max(1, int(round(IMPULSE_WINDOW_S / dt)))
     if last is not None:
         end = min(end, last + 1)
-    return unexplained_accel(ep)[k0 + 1 : end].sum(axis=0) * dt
+    return unexplained_accel(ep, k0 + 1, end).sum(axis=0) * dt
 
 
 def _nanmax(a: np.ndarray) -> float:
