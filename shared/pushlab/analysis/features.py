@@ -198,11 +198,13 @@ def parse_episode(row: Mapping[str, Any], need_command: bool = False) -> Episode
 
 
 # ---------------------------------------------------------------- gait features
+#: The stance-posture features' names start so (joint statistics pooled over the stance legs).
+STANCE_PREFIX = "stance"
 #: The classified joints of one leg without the side (hip_pitch, knee, ankle_pitch).
 _LEG_JOINT_KINDS: tuple[str, ...] = tuple(j.split("_", 1)[1] for j in CLASSIFIED_JOINTS if j.startswith(f"{LEGS[0]}_"))
 GAIT_FEATURES: tuple[str, ...] = (
     *(f"{j}_{s}" for j in CLASSIFIED_JOINTS for s in ("mean", "range", "std", "peak_vel")),
-    *(f"stance_{k}_mean" for k in _LEG_JOINT_KINDS),
+    *(f"{STANCE_PREFIX}_{k}_mean" for k in _LEG_JOINT_KINDS),
     "zmp_y_range",
     "accel_z_std",
 )

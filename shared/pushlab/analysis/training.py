@@ -126,7 +126,7 @@ def _reference_kmeans(Xtr, ytr, Xte, yte, labels, seed, scaled: bool) -> dict:
 def _joint_only(Xtr, ytr, Xte, yte, labels, names, ranking, seed) -> dict:
     """The same selection restricted to the hip / knee / ankle statistics (the paper's joints),
     per leg or pooled over the stance legs."""
-    cols = np.array([i for i, n in enumerate(names) if n.split("_")[0] in (*LEGS, "stance")])
+    cols = np.array([i for i, n in enumerate(names) if n.split("_")[0] in (*LEGS, F.STANCE_PREFIX)])
     _, idx, _ = choose_features(Xtr[:, cols], ytr, labels, ranking, seed)
     sel = cols[idx]
     out = _reference_kmeans(Xtr[:, sel], ytr, Xte[:, sel], yte, labels, seed, scaled=True)
