@@ -21,8 +21,13 @@ Figures of the ``realistic`` profile (``../shared/control-notes.md`` has the sou
 - ankle 6-axis force/torque, ATI Mini58 SI-1400-60 class (a Mini45 saturates at our 30 N m):
   0.6 N (x, y), 1 N (z), 0.015 N m per sample, zeroed at start (no offset); 2 ms latency.
 
-Hot path: ``capture_joints`` / ``capture`` at every physics step (slices of MuJoCo's arrays),
-``end_tick`` and ``readings`` once per control tick.
+Hot path: ``capture_joints`` / ``capture`` at every physics step (slices of MuJoCo's arrays,
+the views taken once per ``MjData``), ``end_tick`` and ``readings`` once per control tick. The
+noise is drawn ``NOISE_BLOCK_TICKS`` ticks at a time (the same draws as tick by tick: a
+``Generator`` fills an array element by element), the bias random walk summed over the block
+once, and the drives' velocity filter is one product with a constant matrix per tick
+(``velocity_filter_matrix``); both sum in another order than a sample-by-sample recursion, so
+their last bits differ from it.
 """
 
 from __future__ import annotations
@@ -40,6 +45,8 @@ from pushlab.vocabulary import SensorProfile
 
 #: The independent stream of the sensor noise inside an episode's seed (the ball has its own).
 NOISE_STREAM = 0x5E45
+#: Control ticks of noise drawn at once (the draws do not depend on it).
+NOISE_BLOCK_TICKS = 256
 
 
 @dataclass(frozen=True)
@@ -76,6 +83,21 @@ PROFILES: dict[SensorProfile, SensorFigures] = {
 _ACC, _GYR, _FT = slice(0, 3), slice(3, 6), slice(6, 18)
 _Q, _QD = slice(18, 18 + robot.NUM_JOINTS), slice(18 + robot.NUM_JOINTS, 18 + 2 * robot.NUM_JOINTS)
 _WIDTH = 18 + 2 * robot.NUM_JOINTS
+
+
+def velocity_filter_matrix(n: int, gain: float, rate_hz: float) -> np.ndarray:
+    """``G`` (n, n + 2) with ``G @ [v0; q0; q1 .. qn]`` the drives' filtered velocity after each of
+    ``n`` encoder samples: the recursion ``v_k = v_(k-1) + gain (rate_hz (q_k - q_(k-1)) - v_(k-1))``
+    from the filter state ``v0`` and the previous sample ``q0``, unrolled."""
+    keep = 1.0 - gain
+    g = np.zeros((n, n + 2))
+    for k in range(1, n + 1):
+        g[k - 1, 0] = keep**k
+        for j in range(1, k + 1):  # rate_j = rate_hz (q_j - q_(j-1)) enters v_k with gain keep^(k-j)
+            w = gain * keep ** (k - j) * rate_hz
+            g[k - 1, 1 + j] += w
+            g[k - 1, j] -= w
+    return g
 
 
 def index_span(idx) -> slice | np.ndarray:
@@ -117,6 +139,12 @@ class SensorSuite:
         ft = np.concatenate([fig.force_noise, [fig.torque_noise] * 3, fig.force_noise, [fig.torque_noise] * 3])
         self._sigma = np.concatenate([walk, white, ft])
         self._quantum = 2.0 * math.pi / 2**fig.encoder_bits if fig.encoder_bits else 0.0
+        self._noisy = self.profile != SensorProfile.IDEAL
+        self._filter = velocity_filter_matrix(self.n, self._lp_gain, PHYSICS_HZ) if fig.velocity_cutoff_hz else None
+        self._filter_in = np.zeros((self.n + 2, robot.NUM_JOINTS))  # [v0; q0; this tick's encoder samples]
+        self._noise = np.zeros((0, 18))  # drawn ahead: rows of what is added to columns 0:18
+        self._noise_i = 0
+        self._views: tuple | None = None  # (data, its sensor, qpos and qvel views), see _sources
 
     # -- lifecycle -----------------------------------------------------------------------------
     def reset(self, data: mujoco.MjData, seed: int) -> None:
@@ -129,8 +157,9 @@ class SensorSuite:
         self._sample_into(row, data)
         if self._quantum:
             row[_Q] = np.round(row[_Q] / self._quantum) * self._quantum
-        self._q_prev = row[_Q].copy()
-        self._vel = [0.0] * robot.NUM_JOINTS  # the drives' velocity filter starts at rest
+        self._filter_in[0] = 0.0  # the drives' velocity filter starts at rest
+        self._filter_in[1] = row[_Q]
+        self._noise, self._noise_i = np.zeros((0, 18)), 0
         row[_QD] = 0.0 if fig.velocity_cutoff_hz > 0.0 else row[_QD]
         self._history = np.tile(row, (self._keep, 1))
 
@@ -139,11 +168,22 @@ class SensorSuite:
         row[_Q] = data.qpos[self._q]
         row[_QD] = data.qvel[self._v]
 
+    def _sources(self, data: mujoco.MjData) -> tuple:
+        """(sensor values, joint positions, joint velocities) of ``data``: views taken once per
+        ``MjData`` when the indices are slices (MuJoCo's arrays stay where they are)."""
+        views = self._views
+        if views is None or views[0] is not data:
+            if not all(isinstance(i, slice) for i in (self._sensors, self._q, self._v)):
+                return data.sensordata[self._sensors], data.qpos[self._q], data.qvel[self._v]
+            views = self._views = (data, data.sensordata[self._sensors], data.qpos[self._q], data.qvel[self._v])
+        return views[1:]
+
     def capture_joints(self, data: mujoco.MjData) -> None:
         """The joint state of the next sample (``mj_step`` moves qpos past its sensor values)."""
         raw = self._raw[self._i]
-        raw[_Q] = data.qpos[self._q]
-        raw[_QD] = data.qvel[self._v]
+        _, q, qd = self._sources(data)
+        raw[_Q] = q
+        raw[_QD] = qd
 
     def capture(self, data: mujoco.MjData, joints: bool = True) -> None:
         """Store the exact sensor values of one physics step (``n`` per control tick); with
@@ -151,10 +191,11 @@ class SensorSuite:
         if self._i >= self.n:
             raise RuntimeError(f"more than {self.n} samples in one control tick")
         raw = self._raw[self._i]
-        raw[0:18] = data.sensordata[self._sensors]
+        sensors, q, qd = self._sources(data)
+        raw[0:18] = sensors
         if joints:
-            raw[_Q] = data.qpos[self._q]
-            raw[_QD] = data.qvel[self._v]
+            raw[_Q] = q
+            raw[_QD] = qd
         self._i += 1
 
     def end_tick(self) -> None:
@@ -162,30 +203,44 @@ class SensorSuite:
         if self._i != self.n:
             raise RuntimeError(f"a control tick needs {self.n} samples, got {self._i}")
         self._i = 0
-        block = self._raw.copy()
-        if self.profile != SensorProfile.IDEAL:
+        block = self._raw  # overwritten by the next tick's captures: corrupted in place, copied below
+        if self._noisy:
             self._corrupt(block)
-        self._history = np.concatenate([self._history[self.n:], block]) if self._keep > self.n else block[-self._keep:]
+        if self._keep > self.n:
+            self._history = np.concatenate([self._history[self.n:], block])
+        else:
+            self._history = block[-self._keep:].copy()
+
+    def _draw_noise(self) -> None:
+        """The next ``NOISE_BLOCK_TICKS`` ticks of additive noise, one row per sample: IMU bias
+        (its random walk summed from the carried bias) plus white noise, then the F/T noise."""
+        z = self._rng.standard_normal((NOISE_BLOCK_TICKS * self.n, 24)) * self._sigma  # walk 6, white 6, F/T 12
+        bias = np.cumsum(z[:, 0:6], axis=0)
+        bias += self._bias
+        self._bias = bias[-1].copy()
+        noise = np.empty((len(z), 18))
+        np.add(bias, z[:, 6:12], out=noise[:, 0:6])
+        noise[:, 6:18] = z[:, 12:24]
+        self._noise, self._noise_i = noise, 0
 
     def _corrupt(self, block: np.ndarray) -> None:
         fig, n = self.fig, self.n
-        noise = self._rng.standard_normal((n, 24)) * self._sigma  # bias walk 6, white 6, F/T 12
-        bias = self._bias + np.cumsum(noise[:, 0:6], axis=0)
-        self._bias = bias[-1].copy()
-        block[:, 0:6] += bias + noise[:, 6:12]
-        block[:, 6:18] += noise[:, 12:24]
-        if self._quantum:
-            block[:, _Q] = np.round(block[:, _Q] * (1.0 / self._quantum)) * self._quantum
-        if fig.velocity_cutoff_hz > 0.0:  # differentiate the encoders, then the drives' first-order low-pass
+        if self._noise_i >= len(self._noise):
+            self._draw_noise()
+        i = self._noise_i
+        block[:, 0:18] += self._noise[i : i + n]
+        self._noise_i = i + n
+        if self._quantum:  # np.round(q / quantum) * quantum, in place
             q = block[:, _Q]
-            rate = ((q - np.vstack((self._q_prev, q[:-1]))) * PHYSICS_HZ).tolist()
-            vel, a, out = self._vel, self._lp_gain, []
-            for r in rate:  # the filter's recursion in floats (numpy's element-wise ops, in the same order)
-                vel = [v + a * (x - v) for v, x in zip(vel, r, strict=True)]
-                out.append(vel)
-            block[:, _QD] = out
-            self._vel = vel
-            self._q_prev = q[-1].copy()
+            scaled = q * (1.0 / self._quantum)
+            np.rint(scaled, out=scaled)
+            np.multiply(scaled, self._quantum, out=q)
+        if fig.velocity_cutoff_hz > 0.0:  # differentiate the encoders, then the drives' first-order low-pass
+            f = self._filter_in
+            f[2:] = block[:, _Q]
+            np.matmul(self._filter, f, out=block[:, _QD])
+            f[0] = block[-1, _QD]
+            f[1] = f[-1]
 
     # -- what the controller receives ----------------------------------------------------------
     def readings(self, seq: int, t: float) -> SensorReadings:

@@ -17,7 +17,7 @@ from pushlab import robot
 from pushlab.config import PHYSICS_HZ
 from pushlab.state import JointCommand, SensorReadings
 from pushlab.vocabulary import SensorProfile
-from pushlab.world.sensors import PROFILES
+from pushlab.world.sensors import NOISE_BLOCK_TICKS, NOISE_STREAM, PROFILES, velocity_filter_matrix
 
 IDEAL, REALISTIC = SensorProfile.IDEAL, SensorProfile.REALISTIC
 FIG = PROFILES[REALISTIC]
@@ -194,3 +194,24 @@ def test_the_same_seed_gives_the_same_readings_and_another_seed_another_draw(sta
     assert a == b
     for name in ("accel", "gyro", "ankle_force", "ankle_torque"):  # the noisy channels
         assert a[-1][name] != c[-1][name], name
+
+
+@pytest.mark.parametrize("n", [1, 5, 10])
+def test_the_velocity_filter_matrix_is_the_drives_recursion_unrolled(n):
+    gain, rate_hz = 0.145, float(PHYSICS_HZ)
+    rng = np.random.default_rng(7)
+    v0, q = rng.normal(0.0, 1.0, 3), np.cumsum(rng.normal(0.0, 1e-3, (n + 1, 3)), axis=0) + 0.8
+    v, expected = v0.copy(), []
+    for k in range(1, n + 1):
+        v = v + gain * (rate_hz * (q[k] - q[k - 1]) - v)
+        expected.append(v)
+    got = velocity_filter_matrix(n, gain, rate_hz) @ np.vstack([v0, q])
+    assert np.allclose(got, expected, rtol=0.0, atol=1e-12)
+
+
+def test_noise_drawn_in_blocks_is_the_tick_by_tick_draw():
+    """The sensors draw ``NOISE_BLOCK_TICKS`` ticks of noise at once: a ``Generator`` gives the
+    same numbers as the draws one tick at a time."""
+    a, b = np.random.default_rng([3, NOISE_STREAM]), np.random.default_rng([3, NOISE_STREAM])
+    ticks = np.concatenate([a.standard_normal((5, 24)) for _ in range(NOISE_BLOCK_TICKS)])
+    assert np.array_equal(b.standard_normal((NOISE_BLOCK_TICKS * 5, 24)), ticks)
