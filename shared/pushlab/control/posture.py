@@ -28,7 +28,7 @@ except ImportError:  # pragma: no cover - another numpy's layout
     _solve_vector = np.linalg.solve
 
 
-def _span(idx: np.ndarray) -> slice | np.ndarray:
+def span(idx: np.ndarray) -> slice | np.ndarray:
     """A slice for contiguous indices (a view), else the indices."""
     if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
         return slice(int(idx[0]), int(idx[0]) + len(idx))
@@ -82,7 +82,7 @@ class PostureModel:
         self.trunk = m.body(robot.ROOT_BODY).id
         self.qadr = np.array([m.joint(n).qposadr[0] for n in robot.JOINT_NAMES])
         self.vadr = np.array([m.joint(n).dofadr[0] for n in robot.JOINT_NAMES])
-        self._q, self._v = _span(self.qadr), _span(self.vadr)
+        self._q, self._v = span(self.qadr), span(self.vadr)
         self.sites = {leg: m.site(s).id for leg, s in robot.SOLE_SITES.items()}
         self.data.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
         self._jac = np.zeros((6, m.nv))

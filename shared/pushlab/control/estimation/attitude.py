@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
 
 from pushlab.config import GRAVITY
+from pushlab.control.vec3 import Mat3, Quat, Vec3, quat_integrate, quat_rotate, quat_to_mat
 
 #: rad/s per unit of tilt error: a slow pull (the walk's own accelerations average out).
 TILT_GAIN = 0.05
@@ -28,17 +28,18 @@ ACCEL_GATE = 1.0
 class AttitudeFilter:
     """Orientation of the trunk (world <- IMU) and the gyro bias it has learnt.
 
-    Hot path (every IMU sample, five a control tick): plain floats and MuJoCo's quaternion
-    routines; ``update_all`` takes a tick's samples in one call."""
+    Hot path (every IMU sample, five a control tick): plain floats (``control.vec3``);
+    ``update_all`` takes a tick's samples in one call."""
 
     def __init__(self, quat, dt: float):
-        self.quat = np.asarray(quat, dtype=float).copy()
+        self.quat_wxyz: Quat = tuple(float(c) for c in quat)  # floats, (w, x, y, z)
         self._bias = [0.0, 0.0, 0.0]
         self.dt = dt
         self.omega_xyz = (0.0, 0.0, 0.0)  # the last bias-corrected angular velocity, IMU frame (floats)
-        self._mat = np.empty(9)
-        self._vec = np.empty(3)
-        self._acc = np.empty(3)
+
+    @property
+    def quat(self) -> np.ndarray:
+        return np.array(self.quat_wxyz)
 
     @property
     def bias(self) -> np.ndarray:
@@ -51,10 +52,14 @@ class AttitudeFilter:
 
     @property
     def rotation(self) -> np.ndarray:
-        mujoco.mju_quat2Mat(self._mat, self.quat)
-        return self._mat.reshape(3, 3).copy()
+        return np.array(self.rotation9).reshape(3, 3)
 
-    def update(self, gyro, accel) -> np.ndarray:
+    @property
+    def rotation9(self) -> Mat3:
+        """World <- IMU, a row-major 9-tuple."""
+        return quat_to_mat(self.quat_wxyz)
+
+    def update(self, gyro, accel) -> Vec3:
         """One IMU sample: gyro (rad/s) and accelerometer (m/s^2), both in the IMU frame.
 
         Returns the specific force in the world frame at the updated orientation."""
@@ -63,8 +68,9 @@ class AttitudeFilter:
         self.omega_xyz = (wx, wy, wz)  # before the tilt correction
         fx, fy, fz = accel[0], accel[1], accel[2]
         norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        q = self.quat_wxyz
         if abs(norm - GRAVITY) < ACCEL_GATE:
-            qw, qx, qy, qz = self.quat.tolist()
+            qw, qx, qy, qz = q
             ux, uy, uz = 2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
             fx, fy, fz = fx / norm, fy / norm, fz / norm
             ex, ey, ez = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux  # measured up x estimated up
@@ -73,19 +79,14 @@ class AttitudeFilter:
             b[0] -= k * ex
             b[1] -= k * ey
             b[2] -= k * ez
-        v = self._vec
-        v[0], v[1], v[2] = wx, wy, wz
-        mujoco.mju_quatIntegrate(self.quat, v, self.dt)
-        mujoco.mju_normalize4(self.quat)
-        v[0], v[1], v[2] = accel[0], accel[1], accel[2]
-        mujoco.mju_rotVecQuat(self._acc, v, self.quat)
-        return self._acc
+        self.quat_wxyz = q = quat_integrate(q, (wx, wy, wz), self.dt)
+        return quat_rotate(q, accel)
 
     def update_all(self, gyro, accel) -> list[float]:
         """``update`` for each sample in turn; the sum of the world specific forces they return,
         added in sample order from zero (floats)."""
         sx = sy = sz = 0.0
         for g, f in zip(gyro, accel, strict=True):
-            ax, ay, az = self.update(g, f).tolist()
+            ax, ay, az = self.update(g, f)
             sx, sy, sz = sx + ax, sy + ay, sz + az
         return [sx, sy, sz]

@@ -13,12 +13,15 @@ The world frame is the estimator's own: it starts with the feet's midpoint at th
 zero yaw, and position and yaw drift in it as they do on a real robot (neither is observable from
 these sensors). The walk is planned in that frame and re-anchored where the feet land.
 
-Hot path (every control tick): element-wise work on 3-vectors in floats, rotations and the
-filter's matrices in numpy (the same numpy calls as ever, so the same bits).
+Hot path (every control tick): 3-vectors and 3x3 rotations in plain floats (``control.vec3``),
+the filter's 12-state matrices in numpy; the ``Estimate`` gets numpy arrays once, at the end.
 """
 
 from __future__ import annotations
 
+import math
+from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +33,7 @@ from pushlab.control.estimation.body import BodyKinematics
 from pushlab.control.estimation.contact import BREAK_N, ContactDetector
 from pushlab.control.estimation.odometry import LegOdometry
 from pushlab.control.estimation.wrench import foot_model, ground_reaction
+from pushlab.control.vec3 import Mat3, Vec3, add, cross, mat_mul, mat_vec
 from pushlab.state import SensorReadings
 
 #: The specific force handed on (push detection) is the mean over this many of the latest IMU
@@ -61,25 +65,15 @@ class Estimate:
     contact: list[bool]
 
 
-def cross(a, b) -> np.ndarray:
-    """``np.cross`` of two 3-vectors in plain floats (numpy's costs 20 us)."""
-    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
-
-
-def _weighted_mean(weights: list[float], points: list[np.ndarray | None]) -> np.ndarray | None:
+def _weighted_mean(weights: list[float], points: list[Sequence[float] | None]) -> np.ndarray | None:
     """``sum(w p) / sum(w)`` over the points that are not None (the ZMP of the loaded soles'
-    centres of pressure): in floats, added from 0 in the same order as ``sum`` adds the arrays."""
-    loaded = [(w, p.tolist()) for w, p in zip(weights, points, strict=True) if p is not None]
-    if not loaded:
-        return None
-    zx = zy = total = 0
-    for w, (x, y) in loaded:
-        zx, zy, total = zx + w * x, zy + w * y, total + w
-    return np.array((zx / total, zy / total))
-
-
-def _yaw(rot: np.ndarray) -> float:
-    return float(np.arctan2(rot[1, 0], rot[0, 0]))
+    centres of pressure), in floats."""
+    zx = zy = total = 0.0
+    loaded = False
+    for w, p in zip(weights, points, strict=True):
+        if p is not None:
+            zx, zy, total, loaded = zx + w * p[0], zy + w * p[1], total + w, True
+    return np.array((zx / total, zy / total)) if loaded else None
 
 
 class StateEstimator:
@@ -92,21 +86,20 @@ class StateEstimator:
         self.contacts = [ContactDetector(control_dt) for _ in robot.LEGS]
         self.attitude = AttitudeFilter(np.array([1.0, 0.0, 0.0, 0.0]), 1.0 / PHYSICS_HZ)
         self.odometry: LegOdometry | None = None
-        self._recent_accel = np.empty((0, 3))  # the latest ACCEL_WINDOW_SAMPLES samples, oldest first
+        self._recent_accel: deque = deque(maxlen=ACCEL_WINDOW_SAMPLES)  # the latest samples, oldest first
 
     def update(self, r: SensorReadings) -> Estimate:
-        accel = np.asarray(r.accel, dtype=float)
         self.kin.update(r.q, r.qd)
-        acc_world = np.zeros(3)
+        acc_world = (0.0, 0.0, 0.0)
         first = self.odometry is None
+        att = self.attitude
         if not first:  # the first readings are the initial pose itself
-            n = len(accel)
-            sx, sy, sz = self.attitude.update_all(r.gyro, r.accel)
-            acc_world = np.array((sx / n + _GRAVITY[0], sy / n + _GRAVITY[1], sz / n + _GRAVITY[2]))
-        rot = self.attitude.rotation
-        omega_world = rot @ self.attitude.omega
+            n = len(r.accel)
+            sx, sy, sz = att.update_all(r.gyro, r.accel)
+            acc_world = (sx / n + _GRAVITY[0], sy / n + _GRAVITY[1], sz / n + _GRAVITY[2])
+        rot = att.rotation9
         forces, cops, feet_rot = self._feet(r, rot)
-        normal = [max(float(f[2]), 0.0) for f in forces]
+        normal = [max(f[2], 0.0) for f in forces]
         contact = [c.update(fz) for c, fz in zip(self.contacts, normal, strict=True)]
         trust = [min(max((fz - BREAK_N) / (FULL_TRUST_N - BREAK_N), 0.0), 1.0) if c else 0.0
                  for fz, c in zip(normal, contact, strict=True)]
@@ -115,52 +108,65 @@ class StateEstimator:
         if not first:
             odo.predict(acc_world, self.dt, trust)
         odo.correct(rel_pos, rel_vel, trust)
-        self._recent_accel = np.concatenate((self._recent_accel, accel))[-ACCEL_WINDOW_SAMPLES:]
-        mean_accel = np.add.reduce(self._recent_accel, axis=0) / len(self._recent_accel)  # np.mean's own steps
-        return self._estimate(r, rot, omega_world, mean_accel, normal, cops, feet_rot, contact, rel_pos)
+        self._recent_accel.extend(r.accel)
+        return self._estimate(r, rot, normal, cops, feet_rot, contact, rel_pos)
 
-    def _feet(self, r: SensorReadings, rot: np.ndarray):
+    def _mean_accel(self) -> np.ndarray:
+        """The mean specific force of the latest ``ACCEL_WINDOW_SAMPLES`` IMU samples (IMU frame)."""
+        window = self._recent_accel
+        n = len(window)
+        sx = sy = sz = 0.0
+        for x, y, z in window:
+            sx, sy, sz = sx + x, sy + y, sz + z
+        return np.array((sx / n, sy / n, sz / n))
+
+    def _feet(self, r: SensorReadings, rot: Mat3):
         forces, cops, feet_rot = [], [], []
         for i, leg in enumerate(robot.LEGS):
-            foot_rot = rot @ self.kin.legs[leg].foot_rot
+            foot_rot = mat_mul(rot, self.kin.legs[leg].foot_rot)
             force, cop = ground_reaction(self.foot, r.ankle_force[i], r.ankle_torque[i], foot_rot)
             forces.append(force)
             cops.append(cop)
             feet_rot.append(foot_rot)
         return forces, cops, feet_rot
 
-    def _legs_world(self, rot: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    def _legs_world(self, rot: Mat3) -> tuple[list[Vec3], list[Vec3]]:
         """Each sole from the trunk, and its velocity relative to the trunk, in world axes."""
         omega = self.attitude.omega_xyz
         rel_pos, rel_vel = [], []
         for leg in robot.LEGS:
             k = self.kin.legs[leg]
-            rel_pos.append(rot @ k.sole)
-            rel_vel.append(rot @ (cross(omega, k.sole) + k.sole_vel))
+            rel_pos.append(mat_vec(rot, k.sole))
+            rel_vel.append(mat_vec(rot, add(cross(omega, k.sole), k.sole_vel)))
         return rel_pos, rel_vel
 
-    def _odometry(self, rel_pos: list[np.ndarray]) -> LegOdometry:
+    def _odometry(self, rel_pos: list[Vec3]) -> LegOdometry:
         """The filter, started on the first tick with the feet's midpoint at the origin, soles on z = 0."""
         if self.odometry is None:
-            mid = (rel_pos[0] + rel_pos[1]) / 2.0
-            base = -mid
-            self.odometry = LegOdometry(base, [base + p for p in rel_pos])
+            feet = [np.array(p) for p in rel_pos]
+            base = -(feet[0] + feet[1]) / 2.0
+            self.odometry = LegOdometry(base, [base + p for p in feet])
         return self.odometry
 
-    def _estimate(self, r, rot, omega_world, accel, normal, cops, feet_rot, contact, rel_pos) -> Estimate:
-        p, v = self.odometry.pos.copy(), self.odometry.vel.copy()
-        att = self.attitude
-        com = p + rot @ self.kin.com
-        com_vel = v + rot @ (cross(att.omega_xyz, self.kin.com) + self.kin.com_vel)
+    def _estimate(self, r, rot, normal, cops, feet_rot, contact, rel_pos) -> Estimate:
+        p = self.odometry.x[0:6].tolist()
+        pos, vel = p[0:3], p[3:6]
+        att, kin = self.attitude, self.kin
+        com = add(pos, mat_vec(rot, kin.com))
+        com_vel = add(vel, mat_vec(rot, add(cross(att.omega_xyz, kin.com), kin.com_vel)))
         foot_pos, foot_cop = [], []
         for i, leg in enumerate(robot.LEGS):
-            k = self.kin.legs[leg]
-            foot_pos.append(p + rel_pos[i])  # rel_pos[i] is rot @ k.sole
+            foot_pos.append(np.array(add(pos, rel_pos[i])))  # rel_pos[i] is rot @ k.sole
             cop = cops[i]
-            foot_cop.append(None if cop is None else (p + rot @ k.ankle + feet_rot[i] @ cop)[:2])
+            if cop is None:
+                foot_cop.append(None)
+            else:
+                cx, cy, _ = add(add(pos, mat_vec(rot, kin.legs[leg].ankle)), mat_vec(feet_rot[i], cop))
+                foot_cop.append(np.array((cx, cy)))
         zmp = _weighted_mean(normal, foot_cop)
         return Estimate(
-            t=r.t, q=r.q, base_pos=p, base_quat=att.quat.copy(), base_linvel=v, base_angvel=omega_world,
-            accel=accel, com=com, com_vel=com_vel, foot_force=normal, foot_pos=foot_pos,
-            foot_yaw=[_yaw(fr) for fr in feet_rot], foot_cop=foot_cop, zmp=zmp, contact=contact,
+            t=r.t, q=r.q, base_pos=np.array(pos), base_quat=att.quat, base_linvel=np.array(vel),
+            base_angvel=np.array(mat_vec(rot, att.omega_xyz)), accel=self._mean_accel(), com=np.array(com),
+            com_vel=np.array(com_vel), foot_force=normal, foot_pos=foot_pos,
+            foot_yaw=[math.atan2(fr[3], fr[0]) for fr in feet_rot], foot_cop=foot_cop, zmp=zmp, contact=contact,
         )

@@ -8,13 +8,15 @@ trunk (kinematics): ``p - p_i = -R r_i``, ``v = -R (omega x r_i + r_i')`` and ``
 ground). A foot's measurements and its stay-put prior are trusted by ``trust`` in [0, 1] (0 in
 the air): the velocity and height terms then fade out and the foot follows the leg.
 
-Hot path (every control tick): the filter's products are numpy's (BLAS) as written; the linear
-solve calls numpy's LAPACK ``gesv`` gufunc directly (``np.linalg.solve``'s own, without its
-argument checks), the measurement matrix and its noise are cached per set of loaded feet.
+Hot path (every control tick): the measurements arrive as float 3-tuples; the filter's products
+are numpy's (BLAS) as written; the linear solve calls numpy's LAPACK ``gesv`` gufunc directly
+(``np.linalg.solve``'s own, without its argument checks), the measurement matrix and its noise
+are cached per set of loaded feet.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import cache
 
 import numpy as np
@@ -65,11 +67,11 @@ class LegOdometry:
     def vel(self) -> np.ndarray:
         return self.x[3:6]
 
-    def predict(self, accel_world: np.ndarray, dt: float, trust: list[float]) -> None:
+    def predict(self, accel_world: Sequence[float], dt: float, trust: list[float]) -> None:
         """Advance ``dt`` under the world acceleration ``accel_world`` (gravity included)."""
         x, P = self.x, self.P
         px, py, pz, vx, vy, vz = x[0:6].tolist()
-        ax, ay, az = (float(a) for a in accel_world)
+        ax, ay, az = accel_world
         # p += v dt + a dt^2 / 2 and v += a dt, numpy's element-wise operations in floats
         x[0:6] = (px + (vx * dt + 0.5 * ax * dt * dt), py + (vy * dt + 0.5 * ay * dt * dt),
                   pz + (vz * dt + 0.5 * az * dt * dt), vx + ax * dt, vy + ay * dt, vz + az * dt)
@@ -82,7 +84,7 @@ class LegOdometry:
         P.reshape(-1)[:: len(x) + 1] += q  # the diagonal
         self.P = P
 
-    def correct(self, rel_pos: list[np.ndarray], rel_vel: list[np.ndarray], trust: list[float]) -> None:
+    def correct(self, rel_pos: list[Sequence[float]], rel_vel: list[Sequence[float]], trust: list[float]) -> None:
         """Fuse the legs: ``rel_pos[i] = R r_i`` and ``rel_vel[i] = R (omega x r_i + r_i')`` (world).
 
         A foot in the air (trust 0) gives only its position relative to the trunk."""
@@ -91,12 +93,13 @@ class LegOdometry:
         H = _measurement_matrix(loaded)
         z, r = [], []
         for i in range(len(trust)):
-            z += (-rel_pos[i]).tolist()
+            px, py, pz = rel_pos[i]
+            z += (-px, -py, -pz)
             r += _POS_R
             if loaded[i]:
                 scale = 1.0 + DISTRUST * (1.0 - trust[i])
-                z += (-rel_vel[i]).tolist()
-                z.append(0.0)
+                mx, my, mz = rel_vel[i]
+                z += (-mx, -my, -mz, 0.0)
                 r += [n * scale for n in _VEL_HEIGHT_R]
         z = np.array(z)
         P = self.P
@@ -109,11 +112,11 @@ class LegOdometry:
         self.P = ikh @ P @ ikh.T + (K * r) @ K.T
 
 
-def _agrees(rel_vel: np.ndarray, vx: float, vy: float, vz: float) -> bool:
+def _agrees(rel_vel: Sequence[float], vx: float, vy: float, vz: float) -> bool:
     """The innovation gate: a leg whose velocity ``-rel_vel`` disagrees with the predicted
     ``(vx, vy, vz)`` by more than ``SLIP_GATE_MPS`` is slipping, bouncing or landing, and is not
     a stance leg this tick."""
-    mx, my, mz = rel_vel.tolist()
+    mx, my, mz = rel_vel
     dx, dy, dz = -mx - vx, -my - vy, -mz - vz
     return dx * dx + dy * dy + dz * dz <= SLIP_GATE_MPS * SLIP_GATE_MPS
 
