@@ -132,6 +132,8 @@ class WalkingController:
         self.timing = CaptureTiming(self.dt)  # step timing adaptation of capture steps
         self._ref_blend = PatternBlend(REPLAN_BLEND_S)  # the trunk target's lag behind a restarted pattern
         self.estimator = StateEstimator(self.dt)
+        self._kp = np.concatenate([KP_LEG, KP_LEG])
+        self._kd = np.concatenate([KD_LEG, KD_LEG]).tolist()
 
     @property
     def feet(self) -> dict[str, np.ndarray]:
@@ -170,8 +172,7 @@ class WalkingController:
         fb = self._stabilize(state, targets, share_left)
         base = self._trunk_target(com, com_ref_xy)
         q_des = self.ik.solve(base, targets.soles["left"], targets.soles["right"])
-        kp = np.concatenate([KP_LEG, KP_LEG])
-        kd = np.concatenate([KD_LEG, KD_LEG])
+        kp = self._kp.copy()  # both legs' stiffness, lowered below where the tick asks
         hip_active = self.hip.active
         self._attitude(state, targets, fb, hip_active, q_des)
         if t < self._soft_ankle_until and targets.support != Support.DOUBLE:
@@ -187,9 +188,9 @@ class WalkingController:
         self.done = t >= self.plan.end_time
         self.supervisor.end_tick(hip_active, self.pattern.phase.recovery)
         return JointCommand(
-            seq=readings.seq, q_des=q_des.tolist(), qd_des=qd_des.tolist(), kp=kp.tolist(), kd=kd.tolist(),
-            tau_ff=tau_ff.tolist(), strategy=self.supervisor.strategy, zmp_ref=[float(v) for v in ref_now],
-            com_ref=[float(com_ref_xy[0]), float(com_ref_xy[1]), self.z_c], support=targets.support,
+            seq=readings.seq, q_des=q_des.tolist(), qd_des=qd_des.tolist(), kp=kp.tolist(), kd=list(self._kd),
+            tau_ff=tau_ff.tolist(), strategy=self.supervisor.strategy, zmp_ref=ref_now.tolist(),
+            com_ref=[*com_ref_xy.tolist(), self.z_c], support=targets.support,
             steps_completed=self.steps_completed, recovery_steps=self.recovery_steps, done=self.done,
             **_estimate_report(state),
         )
@@ -231,7 +232,8 @@ class WalkingController:
     def _attitude(self, state: Estimate, targets: _Targets, fb: StabilizerOutput, hip_active: bool,
                   q_des: np.ndarray) -> None:
         """Ankle offsets of the stabiliser; trunk roll and pitch (unless the hip acts) and heading."""
-        roll, pitch = trunk_roll_pitch(state.base_quat)
+        quat = state.base_quat.tolist()
+        roll, pitch = trunk_roll_pitch(quat)
         trunk_gain = 0.0 if hip_active else self.opt.gains.trunk
         for leg in robot.LEGS:
             s0 = LEG_SLICE[leg].start
@@ -240,7 +242,7 @@ class WalkingController:
             if targets.support in (Support.DOUBLE, leg):
                 q_des[s0 + HIP_ROLL] += trunk_gain * roll
                 q_des[s0 + HIP_PITCH] += trunk_gain * pitch
-        self.heading.apply(state.base_quat, targets.support, targets.swing_progress, q_des)
+        self.heading.apply(quat, targets.support, targets.swing_progress, q_des)
 
     # -- the plan follows the feet ---------------------------------------------------------------
     def _advance_phase(self, t: float, state: Estimate) -> None:
@@ -299,13 +301,18 @@ class WalkingController:
 
     # -- recovery --------------------------------------------------------------------------------
     def _recovery_tick(self, t: float, state: Estimate, com: np.ndarray) -> None:
+        """Hot path (every tick): the capture points in floats, arrays for the supervisor."""
         pattern = self.pattern.preview.state  # the pattern at time t
-        xi_ref = pattern[:, 0] + pattern[:, 1] / self.omega
-        com_vel, ph = np.asarray(state.com_vel[:2]), self.pattern.phase
-        xi_err = com + com_vel / self.omega - xi_ref
-        self.timing.dcm.update(xi_err + xi_ref, xi_err, not self.supervisor.recovering)
-        obs = Observation(t, horizontal_accel(state.base_quat, state.accel), pattern[:, 2],
-                          xi_err, com_vel, ph.kind == "single", ph.recovery)
+        (px, pvx, pax), (py, pvy, pay) = pattern.tolist()
+        w = self.omega
+        rx, ry = px + pvx / w, py + pvy / w  # the pattern's capture point
+        cx, cy = com.tolist()
+        vx, vy = state.com_vel[0:2].tolist()
+        xi_err = np.array((cx + vx / w - rx, cy + vy / w - ry))
+        ph = self.pattern.phase
+        self.timing.dcm.update(xi_err + (rx, ry), xi_err, not self.supervisor.recovering)
+        obs = Observation(t, horizontal_accel(state.base_quat, state.accel), np.array((pax, pay)),
+                          xi_err, np.array((vx, vy)), ph.kind == "single", ph.recovery)
         for action in self.supervisor.transition(obs, self):
             if isinstance(action, CaptureStep):
                 self._capture_step(t, state, action.xi_err)
@@ -354,11 +361,11 @@ def _floats(v) -> list[float]:
 
 
 def _estimate_report(e: Estimate) -> dict:
-    """The estimate's telemetry fields of ``JointCommand``."""
+    """The estimate's telemetry fields of ``JointCommand`` (the arrays' floats, by ``tolist``)."""
     return {
-        "est_base_pos": _floats(e.base_pos), "est_base_quat": _floats(e.base_quat),
-        "est_base_linvel": _floats(e.base_linvel), "est_com": _floats(e.com), "est_com_vel": _floats(e.com_vel),
-        "est_zmp": None if e.zmp is None else _floats(e.zmp), "est_foot_force": _floats(e.foot_force),
+        "est_base_pos": e.base_pos.tolist(), "est_base_quat": e.base_quat.tolist(),
+        "est_base_linvel": e.base_linvel.tolist(), "est_com": e.com.tolist(), "est_com_vel": e.com_vel.tolist(),
+        "est_zmp": None if e.zmp is None else e.zmp.tolist(), "est_foot_force": _floats(e.foot_force),
     }
 
 

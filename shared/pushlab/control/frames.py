@@ -7,6 +7,8 @@ import math
 import mujoco
 import numpy as np
 
+from pushlab.control.vec3 import quat_rotate
+
 
 def quat_to_mat(quat) -> np.ndarray:
     mat = np.empty(9)
@@ -27,6 +29,8 @@ def trunk_roll_pitch(quat) -> tuple[float, float]:
 
 
 def horizontal_accel(quat, specific_force) -> np.ndarray:
-    """Horizontal acceleration (world) from the pelvis accelerometer's specific force."""
-    f = quat_to_mat(quat) @ np.asarray(specific_force)
-    return f[:2]
+    """Horizontal acceleration (world) from the pelvis accelerometer's specific force (hot path:
+    every tick, in floats)."""
+    fx, fy, _ = quat_rotate(quat.tolist() if isinstance(quat, np.ndarray) else quat,
+                            specific_force.tolist() if isinstance(specific_force, np.ndarray) else specific_force)
+    return np.array((fx, fy))

@@ -2,7 +2,7 @@
 model evaluated at that posture (its COM and the gravity-compensating joint torques).
 
 Hot path (every control tick): ``LegIK.solve`` (plain floats), ``PostureModel.com`` and
-``gravity_torques`` (MuJoCo, and numpy's LAPACK solve called without its wrapper)."""
+``gravity_torques`` (MuJoCo, the soles' wrenches in closed form)."""
 
 from __future__ import annotations
 
@@ -13,20 +13,12 @@ import numpy as np
 
 from pushlab import robot
 from pushlab.control.kinematics import leg_ik_level
+from pushlab.control.vec3 import cross, mat_vec, sub
 from pushlab.vocabulary import Support
 
 LEG_SLICE = {"left": slice(0, 6), "right": slice(6, 12)}
 HIP_YAW, HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 0, 1, 2, 4, 5  # offsets inside a leg's slice
 EYE3 = np.eye(3)
-
-try:  # the gufunc ``np.linalg.solve`` calls for a vector: the same LAPACK call without the wrapper's checks
-    from numpy.linalg import _umath_linalg
-
-    def _solve_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return _umath_linalg.solve1(a, b, signature="dd->d")
-except ImportError:  # pragma: no cover - another numpy's layout
-    _solve_vector = np.linalg.solve
-
 
 def span(idx: np.ndarray) -> slice | np.ndarray:
     """A slice for contiguous indices (a view), else the indices."""
@@ -87,6 +79,10 @@ class PostureModel:
         self.data.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
         self._jac = np.zeros((6, m.nv))
         self._bias = np.zeros(m.nv)
+        self._qfrc = np.zeros(m.nv)
+        self._f, self._t = np.zeros(3), np.zeros(3)
+        self._root_joint = int(m.body_jntadr[self.trunk])  # the free joint
+        self._site_body = {leg: int(m.site_bodyid[sid]) for leg, sid in self.sites.items()}
 
     def com(self, base_pos: np.ndarray, q: np.ndarray) -> np.ndarray:
         m, d = self.model, self.data
@@ -100,17 +96,44 @@ class PostureModel:
         """Static joint torques for the posture of the last ``com`` call.
 
         The weight is carried by the left sole for ``share_left`` and by the right for the rest:
-        each sole's wrench balances its share of the floating-base gravity load.
-        """
+        each sole's wrench balances its share of the floating-base gravity load ``b`` (the free
+        joint's rows of ``qfrc_bias``). Hot path (every control tick), in closed form: the free
+        joint's Jacobian rows of a point ``p`` give ``J^T (f, m) = (f, R^T (r x f + m))`` with
+        ``r = p - anchor``, so the sole's wrench is ``f = s b_lin``, ``m = R s b_ang - r x f``;
+        ``mj_applyFT`` then adds ``J^T (f, m)`` over all joints (``reference_gravity_torques``
+        solves the 6x6 system instead)."""
         m, d = self.model, self.data
         mujoco.mj_rne(m, d, 0, self._bias)  # gravity only: the posture model has zero velocity
+        bias = self._bias.tolist()
+        b_lin, b_ang = bias[0:3], bias[3:6]
+        rot = d.xmat[self.trunk].tolist()
+        anchor = d.xanchor[self._root_joint].tolist()
+        qfrc = self._qfrc
+        qfrc[:] = 0.0
+        for leg, share in (("left", share_left), ("right", 1.0 - share_left)):
+            if share <= 0.0:
+                continue
+            site = self.sites[leg]
+            point = d.site_xpos[site]
+            f = (share * b_lin[0], share * b_lin[1], share * b_lin[2])
+            rf = cross(sub(point.tolist(), anchor), f)
+            torque = sub(mat_vec(rot, (share * b_ang[0], share * b_ang[1], share * b_ang[2])), rf)
+            self._f[:], self._t[:] = f, torque
+            mujoco.mj_applyFT(m, d, self._f, self._t, point, self._site_body[leg], qfrc)
+        return self._bias[self._v] - qfrc[self._v]
+
+    def reference_gravity_torques(self, share_left: float) -> np.ndarray:
+        """``gravity_torques`` by solving each sole's 6x6 system ``J_base^T w = s b`` (the
+        definition; slower)."""
+        m, d = self.model, self.data
+        mujoco.mj_rne(m, d, 0, self._bias)
         base_load = self._bias[0:6]
         tau = self._bias[self._v].copy()
         for leg, share in (("left", share_left), ("right", 1.0 - share_left)):
             if share <= 0.0:
                 continue
             mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self.sites[leg])
-            wrench = _solve_vector(self._jac[:, 0:6].T, share * base_load)
+            wrench = np.linalg.solve(self._jac[:, 0:6].T, share * base_load)
             tau -= self._jac[:, self.vadr].T @ wrench
         return tau
 
@@ -131,7 +154,7 @@ def left_share(support: Support, feet: dict[str, np.ndarray], zmp_ref: np.ndarra
     """Fraction of the weight on the left sole: from the ZMP reference between the soles."""
     if support != Support.DOUBLE:
         return 1.0 if support == Support.LEFT else 0.0
-    a, b = feet["right"][:2], feet["left"][:2]
-    ab = b - a
-    s = float(np.dot(zmp_ref - a, ab) / max(float(np.dot(ab, ab)), 1e-9))
-    return min(max(s, 0.0), 1.0)
+    ax, ay = feet["right"][:2].tolist()  # hot path (every tick): floats
+    ex, ey = feet["left"][0] - ax, feet["left"][1] - ay
+    s = ((zmp_ref[0] - ax) * ex + (zmp_ref[1] - ay) * ey) / max(ex * ex + ey * ey, 1e-9)
+    return min(max(float(s), 0.0), 1.0)

@@ -69,6 +69,7 @@ class PreviewController:
         self.state = np.zeros((2, 3))
         self.state[:, 0] = com_xy
         self.err_sum = np.zeros(2)
+        self._coef = (gains.c.tolist(), gains.kx.tolist(), gains.a.ravel().tolist(), gains.b.tolist())  # floats
 
     def reset(
         self, com_xy: np.ndarray, com_vel_xy: np.ndarray | None = None, zmp_xy: np.ndarray | None = None
@@ -86,9 +87,20 @@ class PreviewController:
         return self.state @ self.g.c
 
     def step(self, zmp_ref_now: np.ndarray, zmp_ref_future: np.ndarray) -> np.ndarray:
-        """Advance one period with p_ref(k) and ``zmp_ref_future`` (N, 2) = p_ref(k+1 .. k+N)."""
+        """Advance one period with p_ref(k) and ``zmp_ref_future`` (N, 2) = p_ref(k+1 .. k+N).
+
+        Hot path (every tick): the preview sum ``gp @ future`` in numpy, the 3-state servo of each
+        axis in floats (``u = -ki e - kx x - gp p_ref``, ``x' = A x + B u``)."""
         g = self.g
-        self.err_sum += self.zmp() - zmp_ref_now
-        u = -g.ki * self.err_sum - self.state @ g.kx - g.gp @ zmp_ref_future
-        self.state = self.state @ g.a.T + np.outer(u, g.b)
+        (c0, c1, c2), (k0, k1, k2), (a0, a1, a2, a3, a4, a5, a6, a7, a8), (b0, b1, b2) = self._coef
+        preview = (g.gp @ zmp_ref_future).tolist()
+        ref = zmp_ref_now.tolist()
+        err = self.err_sum
+        rows = []
+        for i, (x0, x1, x2) in enumerate(self.state.tolist()):
+            err[i] += (x0 * c0 + x1 * c1 + x2 * c2) - ref[i]
+            u = -g.ki * err[i] - (x0 * k0 + x1 * k1 + x2 * k2) - preview[i]
+            rows.append((a0 * x0 + a1 * x1 + a2 * x2 + b0 * u, a3 * x0 + a4 * x1 + a5 * x2 + b1 * u,
+                         a6 * x0 + a7 * x1 + a8 * x2 + b2 * u))
+        self.state = np.array(rows)
         return self.state

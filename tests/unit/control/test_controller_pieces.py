@@ -67,6 +67,18 @@ def test_gravity_torques_hold_the_weight_through_the_loaded_leg():
     assert abs(left[knee]) > 10.0 and abs(left[robot.joint_index("right_knee")]) < abs(left[knee]) / 5
 
 
+@pytest.mark.parametrize("share_left", [1.0, 0.73, 0.5, 0.1, 0.0])
+def test_the_closed_form_gravity_torques_are_the_soles_6x6_solves(share_left):
+    posture, ik = PostureModel(), LegIK(robot.geometry())
+    feet = feet0()
+    feet["left"] = feet["left"] + np.array([0.12, 0.01, 0.03])  # a step under way: legs apart, one sole raised
+    base = np.array([0.05, 0.01, GAIT.hip_height])
+    posture.com(base, ik.solve(base, feet["left"], feet["right"]))
+    closed, solved = posture.gravity_torques(share_left), posture.reference_gravity_torques(share_left)
+    assert np.max(np.abs(solved)) > 10.0
+    assert np.allclose(closed, solved, rtol=0.0, atol=1e-9)
+
+
 def test_left_share_follows_the_zmp_reference_between_the_soles():
     feet = feet0()
     assert left_share(Support.LEFT, feet, np.zeros(2)) == 1.0

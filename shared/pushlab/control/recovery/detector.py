@@ -29,12 +29,12 @@ class PushDetector:
 
     def update(self, t: float, accel_h: np.ndarray, accel_ref_h: np.ndarray, cp_err: np.ndarray) -> bool:
         """True on the tick a push is detected."""
-        err = float(np.hypot(*cp_err))
+        err = math.hypot(cp_err[0], cp_err[1])  # hot path (every tick): floats
         growth = (err - self._last_err) / self.dt
         self._last_err = err
         if t - self.last_detection_t < DETECT_REFRACTORY_S:
             return False
-        jump = float(np.hypot(*(accel_h - accel_ref_h)))
+        jump = math.hypot(accel_h[0] - accel_ref_h[0], accel_h[1] - accel_ref_h[1])
         runaway = err > self.cp_threshold and growth > CP_GROWTH_MPS
         if jump > self.accel_threshold or runaway:
             self.last_detection_t = t
@@ -44,4 +44,4 @@ class PushDetector:
 
     def push_over(self, accel_h: np.ndarray, accel_ref_h: np.ndarray) -> bool:
         """The acceleration is back near the pattern's: the push has stopped acting."""
-        return float(np.hypot(*(accel_h - accel_ref_h))) < 0.5 * self.accel_threshold
+        return math.hypot(accel_h[0] - accel_ref_h[0], accel_h[1] - accel_ref_h[1]) < 0.5 * self.accel_threshold
