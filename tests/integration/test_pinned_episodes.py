@@ -16,9 +16,15 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+from pushlab.numerics import pin_numeric_paths
 
-from pushlab.episode.runner import EpisodeConfig, run_episode
+# Run as a script (re-recording), tests/conftest.py has not pinned numpy's code paths yet: pin them first.
+if not pin_numeric_paths() and "numpy" in sys.modules and __name__ == "__main__":
+    raise RuntimeError("numpy was loaded before the numeric code paths were pinned")
+
+import pytest  # noqa: E402
+
+from pushlab.episode.runner import EpisodeConfig, run_episode  # noqa: E402
 
 PINS_FILE = Path(__file__).parents[1] / "data" / "pinned_episodes.json"
 PINS = json.loads(PINS_FILE.read_text())
