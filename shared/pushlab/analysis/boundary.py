@@ -10,8 +10,6 @@ sole taken from an unpushed run).
 
 from __future__ import annotations
 
-import copy
-import copyreg
 import functools
 import math
 from collections.abc import Callable
@@ -23,6 +21,7 @@ import numpy as np
 from pushlab import robot
 from pushlab.config import DEFAULT_GAIT, GAITS, PUSH_LEVEL_NAMES
 from pushlab.control.recovery.capturability import bounds
+from pushlab.episode.fork import PrePushWalk
 from pushlab.episode.runner import EarlyStop, Episode, EpisodeConfig, EpisodeResult, run_episode
 from pushlab.vocabulary import PushMode, SensorProfile, Strategy, StrategySet, Support
 from pushlab.world.pushes import PushSpec
@@ -73,15 +72,9 @@ def probe_config(probe: Probe, impulse: float) -> EpisodeConfig:
 
 
 class WalkFork:
-    """A probe's walk up to just before its push, simulated once and copied for every trial.
-
-    Everything before the push is the same in each trial of a search (same seed, same plan), so a
-    trial copies this episode (``copy.deepcopy``: plant, controller, sensors' noise, log) and sets
-    the push's impulse on the copy's pending push: the same trajectory, bit for bit, as a fresh
-    episode of ``probe_config(probe, impulse)`` (tests/integration/test_push_map.py).
-    """
-
-    LEAD_S = 0.1  # the copy is taken this long before the push starts
+    """A probe's walk up to just before its push, simulated once and copied for every trial
+    (``pushlab.episode.fork.PrePushWalk``): each trial is the same trajectory, bit for bit, as a
+    fresh episode of ``probe_config(probe, impulse)`` (tests/integration/test_push_map.py)."""
 
     def __init__(self, probe: Probe):
         self.probe = probe
@@ -90,64 +83,16 @@ class WalkFork:
             from pushlab.analysis.level_policy import cached_policy
 
             policy = cached_policy(*probe.policy)
-        # the impulse is set per trial, before the push starts
-        self.base = Episode(probe_config(probe, 1.0), push_level_policy=policy)
-        while self.base.world.t < probe.time_s - self.LEAD_S and self.base.tick():
-            pass
+        self.walk = PrePushWalk(probe_config(probe, 1.0), push_level_policy=policy)  # the impulse is set per trial
 
     def episode(self, impulse: float) -> Episode:
         """A copy of the walk, its push set to ``impulse`` (N s)."""
         p = self.probe
-        spec = PushSpec(PushMode.IMPULSE, p.time_s, p.angle_deg, impulse_ns=impulse).validate()
-        logger = self.base.plant.logger
-        digest, logger._hash = logger._hash, None  # a hashlib object does not deep-copy; it copies
-        try:
-            ep = copy.deepcopy(self.base)
-        finally:
-            logger._hash = digest
-        ep.plant.logger._hash = digest.copy()
-        if len(ep.world.pending) != 1:
-            raise RuntimeError("the walk was copied after its push started")
-        ep.world.pending[0] = spec
-        ep.cfg.pushes[0] = spec  # the one config of the copy (episode, plant and log share it)
-        return ep
+        return self.walk.episode(PushSpec(PushMode.IMPULSE, p.time_s, p.angle_deg, impulse_ns=impulse).validate())
 
     def run(self, impulse: float) -> EpisodeResult:
         stop = None if self.probe.stop_steps is None else EarlyStop(self.probe.stop_steps)
         return self.episode(impulse).run(stop)
-
-
-def _copy_slots(obj: object) -> tuple:
-    """``copy`` / ``copyreg`` reduction of a ``__slots__`` object, slot by slot (set slots only)."""
-    cls = type(obj)
-    state = {}
-    for name in cls.__slots__:
-        try:
-            state[name] = object.__getattribute__(obj, name)
-        except AttributeError:
-            continue
-    return _rebuild_slots, (cls, state)
-
-
-def _rebuild_slots(cls: type, state: dict) -> object:
-    obj = object.__new__(cls)
-    for name, value in state.items():
-        object.__setattr__(obj, name, value)
-    return obj
-
-
-def _register_copyable() -> None:
-    """A lazy measurement (``pushlab.world.measurement.DeferredMeasurement``, when the world hands
-    one out) forwards every attribute to its value, so ``copy.deepcopy``'s probe of a bare new
-    instance would recurse: it is copied slot by slot instead."""
-    from pushlab.world import measurement
-
-    cls = getattr(measurement, "DeferredMeasurement", None)
-    if cls is not None and "__deepcopy__" not in vars(cls) and hasattr(cls, "__slots__"):
-        copyreg.pickle(cls, _copy_slots)
-
-
-_register_copyable()
 
 
 @functools.lru_cache(maxsize=2)

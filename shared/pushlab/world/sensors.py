@@ -146,6 +146,11 @@ class SensorSuite:
         self._noise_i = 0
         self._views: tuple | None = None  # (data, its sensor, qpos and qvel views), see _sources
 
+    def __getstate__(self) -> dict:
+        """A copy (a forked walk's ``deepcopy``) takes its own views of its own ``MjData``: views kept
+        here would be copied as arrays of their own, no longer reading the copy's state."""
+        return {**self.__dict__, "_views": None}
+
     # -- lifecycle -----------------------------------------------------------------------------
     def reset(self, data: mujoco.MjData, seed: int) -> None:
         """Start an episode from the current (forwarded) state: every buffer holds its reading."""

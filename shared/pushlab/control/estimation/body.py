@@ -45,7 +45,6 @@ class BodyKinematics:
         self.sole = {leg: m.site(s).id for leg, s in robot.SOLE_SITES.items()}
         self.ankle = {leg: m.site(s).id for leg, s in robot.ANKLE_SITES.items()}
         self._jac = np.zeros((3 * (1 + len(robot.LEGS)), m.nv))  # COM, then each sole (3 rows each)
-        self._jac_rows = [self._jac[3 * i : 3 * i + 3] for i in range(1 + len(robot.LEGS))]  # contiguous views
         self.com: Vec3 = (0.0, 0.0, 0.0)
         self.com_vel: Vec3 = (0.0, 0.0, 0.0)
         self.legs: dict[str, LegKinematics] = {}
@@ -56,7 +55,8 @@ class BodyKinematics:
         d.qpos[self._q] = q
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
-        rows = self._jac_rows
+        rows = [self._jac[3 * i : 3 * i + 3] for i in range(1 + len(robot.LEGS))]  # contiguous views (taken here:
+        # a view kept in an attribute would be copied as an array of its own by a forked walk's deepcopy)
         mujoco.mj_jacSubtreeCom(m, d, rows[0], self.trunk)
         for i, leg in enumerate(robot.LEGS):
             mujoco.mj_jacSite(m, d, rows[1 + i], None, self.sole[leg])
