@@ -33,11 +33,13 @@ FLOORS = {"gait": 0.9, "push": 0.75}
 
 @pytest.fixture(scope="module")
 def data(tmp_path_factory) -> Path:
+    """The four datasets, generated in this process (the pool is tested in test_dataset_runners.py: here
+    its workers would only add their start-up to the suite's CPU)."""
     root = tmp_path_factory.mktemp("classifier")
-    generate("gait", root / "gait_train", GAIT_TRAIN, seed=1, workers=2, progress=False)
-    generate("gait", root / "gait_test", GAIT_TEST, seed=2, workers=2, progress=False)
-    generate("push", root / "push_train", PUSH_TRAIN, seed=1, workers=2, progress=False)
-    generate("push", root / "push_test", PUSH_TEST, seed=2, workers=2, progress=False)
+    generate("gait", root / "gait_train", GAIT_TRAIN, seed=1, progress=False)
+    generate("gait", root / "gait_test", GAIT_TEST, seed=2, progress=False)
+    generate("push", root / "push_train", PUSH_TRAIN, seed=1, progress=False)
+    generate("push", root / "push_test", PUSH_TEST, seed=2, progress=False)
     return root
 
 

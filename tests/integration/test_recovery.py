@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from pushlab.analysis.boundary import push_times
-from pushlab.episode.runner import Episode, EpisodeConfig, run_episode
+from pushlab.episode.fork import PrePushWalk
+from pushlab.episode.runner import EarlyStop, Episode, EpisodeConfig, EpisodeResult, run_episode
 from pushlab.world.pushes import PushSpec
 
 
@@ -34,9 +35,11 @@ def test_push_is_detected_within_50_ms_and_reported():
 
 
 def test_low_pushes_are_recovered_with_the_ankles_at_every_phase():
-    for t in (2.0, 2.2, 2.4, 2.6, 2.8, 3.0, 3.2, 3.4):
-        p = run_episode(EpisodeConfig(steps=12, strategies="ankle", pushes=[PushSpec("low", t, 0.0)])).summary()
-        assert p["pushes"][0]["recovered"], t
+    times = push_times("normal", 8)
+    walk = PrePushWalk(EpisodeConfig(steps=12, strategies="ankle", pushes=[PushSpec("low", times[0], 0.0)]))
+    for t in times:  # each push on a copy of the one unpushed walk (the same trajectory as a fresh episode)
+        p = walk.episode(PushSpec("low", t, 0.0)).run().summary()
+        assert p["pushes"][0]["recovered"] and not p["fell"] and p["steps_completed"] == 12, t
 
 
 def test_a_large_push_makes_the_step_strategy_insert_a_step():
@@ -76,14 +79,28 @@ def test_a_capture_step_saves_a_push_ankles_and_hip_cannot():
     assert p["recovered"] and p["strategy"] == "step" and p["steps_taken"] >= 1
 
 
-@pytest.mark.parametrize("level", ["low", "medium", "medium-high"])
-def test_all_strategies_recover_pushes_from_behind_at_eight_phases_and_walk_ten_steps_on(level):
+LEVELS_FROM_BEHIND = ("low", "medium", "medium-high")
+STEPS_ON = 10
+
+
+@pytest.fixture(scope="module")
+def pushed_from_behind() -> dict[tuple[str, float], EpisodeResult]:
+    """Each level at the 8 phases, all strategies: copies of one unpushed 14-step walk, each run
+    until it has walked ``STEPS_ON`` whole footsteps after its push (or fallen)."""
+    times = push_times("normal", 8)
+    walk = PrePushWalk(EpisodeConfig(steps=14, pushes=[PushSpec(LEVELS_FROM_BEHIND[0], times[0], 0.0)]))
+    return {(level, t): walk.episode(PushSpec(level, t, 0.0)).run(EarlyStop(STEPS_ON))
+            for t in times for level in LEVELS_FROM_BEHIND}
+
+
+@pytest.mark.parametrize("level", LEVELS_FROM_BEHIND)
+def test_all_strategies_recover_pushes_from_behind_at_eight_phases_and_walk_ten_steps_on(pushed_from_behind, level):
     for t in push_times("normal", 8):
-        r = run_episode(EpisodeConfig(steps=14, pushes=[PushSpec(level, t, 0.0)]))
+        r = pushed_from_behind[level, t]
         p = r.summary()["pushes"][0]
         steps = r.log["steps_completed"]
         after = int(steps[-1] - steps[np.searchsorted(r.log["t"], t)])
-        assert p["recovered"] and after >= 10, (level, t, p["strategy"], after)
+        assert p["recovered"] and not r.summary()["fell"] and after >= STEPS_ON, (level, t, p["strategy"], after)
 
 
 def test_strategy_none_reports_no_recovery_action():
