@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-BENCHES = ("bench_walking", "bench_zenoh", "bench_realtime", "bench_classifier", "bench_recorder")
+BENCHES = ("bench_walking", "bench_sweep", "bench_zenoh", "bench_realtime", "bench_classifier", "bench_recorder")
 
 
 def main() -> int:
