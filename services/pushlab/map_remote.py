@@ -25,7 +25,6 @@ from the built-in controller's unpushed walk, as in-process.
 
 from __future__ import annotations
 
-import os
 import queue
 import threading
 import time
@@ -35,6 +34,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 
 from pushlab.analysis.boundary import Probe, probe_config
 from pushlab.analysis.push_map import CellTask, measure_cell
+from pushlab.config import every_core
 from pushlab.sim.local import EpisodeClient, Service, start_request
 from pushlab.transport import keys
 from pushlab.transport.messages import EndReason
@@ -151,7 +151,7 @@ class RemoteCells:
     def __init__(self, endpoint: str, sensors: str, workers: int | None = None, log_dir: str | None = None):
         self.endpoint = endpoint
         self.sensors = sensors
-        self.workers = workers or os.cpu_count() or 1
+        self.workers = workers or every_core()
         self.log_dir = log_dir
         self.controller = endpoint
         self.ran_on = f"{self.workers} sim workers on {endpoint}"

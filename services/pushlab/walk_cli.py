@@ -7,7 +7,7 @@ import json
 import re
 import sys
 
-from pushlab.config import CONTROL_HZ, DEFAULT_GAIT, GAIT_NAMES, PUSH_LEVEL_NAMES
+from pushlab.config import CONTROL_HZ, DEFAULT_GAIT, GAIT_NAMES, PUSH_LEVEL_NAMES, every_core
 from pushlab.episode.config import EpisodeConfig
 from pushlab.vocabulary import STRATEGY_SET_NAMES, PushMode, SensorProfile, StrategySet
 from pushlab.world.pushes import PushSpec
@@ -74,7 +74,8 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     b.add_argument("--gait", choices=GAIT_NAMES, default=DEFAULT_GAIT)
     b.add_argument("--direction", type=float, default=0.0, metavar="ANGLE_DEG", help="0 = from behind")
     b.add_argument("--phases", type=int, default=8)
-    b.add_argument("--workers", type=int, default=2)
+    b.add_argument("--workers", type=int, default=every_core(),
+                   help=f"local processes (default: every core, {every_core()} here)")
     add_sensors_argument(b)
     b.add_argument("--json", action="store_true")
     add_boundary_plot_arguments(b)

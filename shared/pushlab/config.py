@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 from pushlab.vocabulary import PushLevel
@@ -75,3 +76,8 @@ PUSH_LEVELS: dict[PushLevel, BallLevel] = {
 PUSH_LEVEL_NAMES: tuple[str, ...] = tuple(level.value for level in PUSH_LEVELS)
 #: Duration of the exact-impulse push mode (a constant force on the trunk over this window).
 IMPULSE_WINDOW_S = 0.05
+
+
+def every_core() -> int:
+    """The local processes a sweep (dataset, boundary, push table, map) uses by default: one per core."""
+    return os.cpu_count() or 1

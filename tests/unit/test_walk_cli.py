@@ -89,3 +89,12 @@ def test_a_short_walk_with_an_exact_impulse_through_the_cli(capsys):
     assert p["time_s"] == pytest.approx(1.6, abs=1e-9)
     assert p["delta_v_mps"] > 0.05 and len(s["trajectory_sha256"]) == 64
     assert s["sensors"] == "realistic" and set(s["estimation"]) >= {"com_vel_rms_mps", "orientation_rms_rad"}
+
+
+def test_sweeps_run_on_every_core_by_default():
+    from pushlab.config import every_core
+
+    parser = cli.build_parser()
+    for argv in (["boundary"], ["dataset", "generate", "--kind", "gait", "--out", "x"], ["demo"]):
+        assert parser.parse_args(argv).workers == every_core(), argv
+    assert parser.parse_args(["map", "--out", "x"]).workers is None  # resolved to every_core() where the map runs

@@ -7,6 +7,7 @@ import json
 import sys
 
 from pushlab.analysis.features import RANKINGS, TASKS
+from pushlab.config import every_core
 from pushlab.vocabulary import SensorProfile
 
 
@@ -24,7 +25,8 @@ def _register_dataset(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--out", required=True, help="dataset folder")
     g.add_argument("--trials", type=int, default=100)
     g.add_argument("--seed", type=int, default=0, help="draws every condition of every trial")
-    g.add_argument("--workers", type=int, default=1, help="local processes")
+    g.add_argument("--workers", type=int, default=every_core(),
+                   help=f"local processes (default: every core, {every_core()} here)")
     g.add_argument("--dask-scheduler", metavar="tcp://HOST:PORT", help="run on a dask.distributed cluster")
     g.add_argument("--sensors", choices=[str(s) for s in SensorProfile], default=SensorProfile.REALISTIC.value,
                    help="sensor profile of every episode: realistic (default) or ideal")

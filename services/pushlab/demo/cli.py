@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import shlex
 
+from pushlab.config import every_core
+
 
 def _levels(text: str) -> tuple[str, ...]:
     from pushlab.config import PUSH_LEVEL_NAMES
@@ -30,7 +32,8 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
     p.add_argument("--no-recorder", action="store_true", help="run without the recorder")
     p.add_argument("--no-train", action="store_true", help="never train (use an existing model or none)")
     p.add_argument("--train-trials", type=int, default=32, help="episodes in the training dataset (default 32)")
-    p.add_argument("--workers", type=int, default=2, help="processes for dataset generation (default 2)")
+    p.add_argument("--workers", type=int, default=every_core(),
+                   help=f"processes for dataset generation (default: every core, {every_core()} here)")
     p.add_argument("--json", action="store_true", help="print one JSON object (progress goes to stderr)")
     p.set_defaults(func=_demo)
 

@@ -7,7 +7,6 @@ results come back in any order and ``push_map.assemble`` sorts them.
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -15,6 +14,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Protocol
 
 from pushlab.analysis.push_map import CellTask, MapSettings, assemble, measure_cell, plan_map
+from pushlab.config import every_core
 
 #: ``map.json``'s ``controller`` when the cells ran in-process (``boundary.trial``).
 BUILT_IN = "built-in"
@@ -82,14 +82,14 @@ def _dask(tasks: list[CellTask], address: str) -> Iterator[dict]:
 def run_cells(tasks: list[CellTask], workers: int | None = None, scheduler: str | None = None,
               on_done: Callable[[], None] | None = None, runner: CellRunner | None = None) -> list[dict]:
     """Every task's ``measure_cell`` result: by ``runner`` if given, on the Dask scheduler at
-    ``scheduler`` if given, else in a pool of ``workers`` processes (default ``os.cpu_count()``; 1
+    ``scheduler`` if given, else in a pool of ``workers`` processes (default ``config.every_core()``; 1
     runs them in this process)."""
     if runner is not None:
         results: Iterable[dict] = runner(tasks)
     elif scheduler:
         results = _dask(tasks, scheduler)
     else:
-        results = _local(tasks, workers or os.cpu_count() or 1)
+        results = _local(tasks, workers or every_core())
     out = []
     for r in results:
         out.append(r)
@@ -117,7 +117,7 @@ def push_map(settings: MapSettings, workers: int | None = None, scheduler: str |
         result["controller"], result["ran_on"] = runner.controller, runner.ran_on
     else:
         result["controller"] = BUILT_IN
-        result["ran_on"] = f"dask {scheduler}" if scheduler else f"{workers or os.cpu_count() or 1} local processes"
+        result["ran_on"] = f"dask {scheduler}" if scheduler else f"{workers or every_core()} local processes"
     return result
 
 

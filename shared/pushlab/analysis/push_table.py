@@ -15,7 +15,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 from pushlab.analysis.boundary import STEPS, push_times
-from pushlab.config import GAIT_NAMES
+from pushlab.config import GAIT_NAMES, every_core
 from pushlab.episode.runner import EpisodeConfig, run_episode
 from pushlab.vocabulary import PushLevel, SensorProfile, StrategySet
 from pushlab.world.pushes import PushSpec
@@ -58,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gaits", nargs="+", default=list(GAIT_NAMES), choices=list(GAIT_NAMES))
     p.add_argument("--angles", nargs="+", type=float, default=list(ANGLES_DEG))
     p.add_argument("--levels", nargs="+", default=list(LEVELS), choices=[str(lv) for lv in PushLevel])
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=int, default=every_core(),
+                   help=f"local processes (default: every core, {every_core()} here)")
     p.add_argument("--json", action="store_true", help="print every cell as JSON")
     a = p.parse_args(argv)
     rows = table(a.sensors, a.gaits, a.angles, a.levels, a.strategies, a.workers)
