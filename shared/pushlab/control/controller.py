@@ -167,7 +167,7 @@ class WalkingController:
         if self.supervisor.active:
             self._recovery_tick(t, state, com)
         ref_now, com_ref_xy = self.pattern.advance_preview(self.k)
-        targets = self._pattern_targets(t, ref_now, com_ref_xy)
+        targets = _pattern_targets(self.pattern.phase, self.feet, self.gait, t + self.dt, ref_now, com_ref_xy)
         share_left = left_share(targets.support, self.feet, ref_now)
         fb = self._stabilize(state, targets, share_left)
         base = self._trunk_target(com, com_ref_xy)
@@ -194,15 +194,6 @@ class WalkingController:
             steps_completed=self.steps_completed, recovery_steps=self.recovery_steps, done=self.done,
             **_estimate_report(state),
         )
-
-    def _pattern_targets(self, t: float, ref_now: np.ndarray, com_ref_xy: np.ndarray) -> _Targets:
-        ph = self.pattern.phase
-        soles = {leg: self.feet[leg].copy() for leg in robot.LEGS}
-        support, hor = Support.DOUBLE, 0.0
-        if ph.kind == "single":
-            support = Support(ph.stance)
-            hor, soles[other(ph.stance)] = swing_sole(ph, t + self.dt, swing_lift(ph, self.gait))
-        return _Targets(support, ref_now, com_ref_xy, soles, hor)
 
     def _stabilize(self, state: Estimate, targets: _Targets, share_left: float) -> StabilizerOutput:
         """Stabiliser feedback; while recovering in double support each sole's CoP goes to its centre
@@ -354,6 +345,18 @@ class WalkingController:
         limit = self.geo.torque_limits[robot.joint_index("left_hip_pitch")]
         loaded = sum(f > CONTACT_FRACTION * self.geo.mass * GRAVITY for f in self._state.foot_force)
         return HIP_TORQUE_USE * limit * max(1, loaded)
+
+
+def _pattern_targets(ph: Phase, feet: dict[str, np.ndarray], gait: Gait, t_next: float, ref_now: np.ndarray,
+                     com_ref_xy: np.ndarray) -> _Targets:
+    """The plan's targets of this tick: support, ZMP and COM references, both soles (the swing sole
+    where it is due at ``t_next``)."""
+    soles = {leg: feet[leg].copy() for leg in robot.LEGS}
+    support, hor = Support.DOUBLE, 0.0
+    if ph.kind == "single":
+        support = Support(ph.stance)
+        hor, soles[other(ph.stance)] = swing_sole(ph, t_next, swing_lift(ph, gait))
+    return _Targets(support, ref_now, com_ref_xy, soles, hor)
 
 
 def _floats(v) -> list[float]:
