@@ -29,6 +29,8 @@ GAIT_TRAIN, GAIT_TEST = 20, 10
 PUSH_TRAIN, PUSH_TEST = 24, 12
 #: Accuracy floors for these small datasets (the issue's targets are reported in docs/classifier.md).
 FLOORS = {"gait": 0.9, "push": 0.75}
+#: The datasets are one fixture (66 episodes): about 2 minutes on 2 cores, several times that beside other work.
+pytestmark = pytest.mark.timeout(900)
 
 
 @pytest.fixture(scope="module")

@@ -34,7 +34,7 @@ from zenoh_client import Stack, client_config, endpoint, wait_token
 from pushlab import cli
 from pushlab.vocabulary import StrategySet
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = pytest.mark.timeout(900)  # three maps at once: 1-2 min on 2 idle cores
 
 TINY = ["--gait", "normal", "--directions", "2", "--phases", "1", "--steps", "6", "--steps-after", "2",
         "--tolerance", "0.1", "--edge-factors", "1"]

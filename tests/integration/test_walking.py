@@ -13,6 +13,8 @@ from pushlab.episode.runner import Episode, EpisodeConfig, EpisodeResult, run_ep
 from pushlab.world.pushes import PushSpec
 
 WALK_STEPS = 72  # about 60 s of walking in each gait
+#: The five 60 s walks are one fixture: 50-120 s on 2 cores, several times that beside other work.
+pytestmark = pytest.mark.timeout(900)
 
 
 @pytest.fixture(scope="module")

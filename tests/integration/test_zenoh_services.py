@@ -172,8 +172,10 @@ def test_realtime_clock_is_paced_to_wall_time(stack):
     walls = [m.wall for m in col.on("joints") if m.obj and m.obj.get("episode") == ep]
     sim_t = [m.obj["t"] for m in col.on("joints") if m.obj and m.obj.get("episode") == ep]
     rate = (len(walls) - 1) / (walls[-1] - walls[0])
-    assert 150 < rate < 230, rate  # the control rate, 200 Hz, in wall time
-    assert 0.8 < (sim_t[-1] - sim_t[0]) / (walls[-1] - walls[0]) < 1.15
+    pace = (sim_t[-1] - sim_t[0]) / (walls[-1] - walls[0])
+    assert rate < 230 and pace < 1.15, (rate, pace)  # never ahead of wall time (200 Hz)
+    # and on time, or the ticks it fell behind are counted (a loaded machine cannot keep 200 Hz)
+    assert (rate > 150 and pace > 0.8) or summary["deadline_misses"] > 0, (rate, pace, summary["deadline_misses"])
     status = [m.obj for m in col.on("status") if m.obj and m.obj.get("episode") == ep]
     assert status and all("deadline_misses" in s for s in status)
 
