@@ -14,7 +14,7 @@ zero yaw, and position and yaw drift in it as they do on a real robot (neither i
 these sensors). The walk is planned in that frame and re-anchored where the feet land.
 
 Hot path (every control tick): 3-vectors and 3x3 rotations in plain floats (``control.vec3``),
-the filter's 12-state matrices in numpy; the ``Estimate`` gets numpy arrays once, at the end.
+the odometry as three per-axis filters in floats; the ``Estimate`` gets numpy arrays once, at the end.
 """
 
 from __future__ import annotations
@@ -149,8 +149,7 @@ class StateEstimator:
         return self.odometry
 
     def _estimate(self, r, rot, normal, cops, feet_rot, contact, rel_pos) -> Estimate:
-        p = self.odometry.x[0:6].tolist()
-        pos, vel = p[0:3], p[3:6]
+        pos, vel = self.odometry.pos_vel()
         att, kin = self.attitude, self.kin
         com = add(pos, mat_vec(rot, kin.com))
         com_vel = add(vel, mat_vec(rot, add(cross(att.omega_xyz, kin.com), kin.com_vel)))

@@ -8,26 +8,24 @@ trunk (kinematics): ``p - p_i = -R r_i``, ``v = -R (omega x r_i + r_i')`` and ``
 ground). A foot's measurements and its stay-put prior are trusted by ``trust`` in [0, 1] (0 in
 the air): the velocity and height terms then fade out and the foot follows the leg.
 
-Hot path (every control tick): the measurements arrive as float 3-tuples; the filter's products
-are numpy's (BLAS) as written; the linear solve calls numpy's LAPACK ``gesv`` gufunc directly
-(``np.linalg.solve``'s own, without its argument checks), the measurement matrix and its noise
-are cached per set of loaded feet.
+Every term of the model acts on one world axis: the transition, the process noise (diagonal),
+the measurement rows and their noise (diagonal), and the initial covariance (diagonal). The
+12-state filter is therefore exactly three independent 4-state filters, one per axis, with state
+``[p_a, v_a, p_left_a, p_right_a]`` (the cross-axis covariance stays 0). Only the slip gate,
+which decides which legs are loaded, looks at all three axes.
+
+Hot path (every control tick): the three filters in plain Python floats. With a diagonal
+measurement noise the batch update equals the measurements fused one at a time (each a scalar
+update, no matrix inverse), which is how ``correct`` runs them; ``reference_update`` in the tests
+holds this to the 12-state batch form.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import cache
+from operator import itemgetter
 
 import numpy as np
-
-try:  # the gufunc ``np.linalg.solve`` calls: the same LAPACK call without the wrapper's checks
-    from numpy.linalg import _umath_linalg
-
-    def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return _umath_linalg.solve(a, b, signature="dd->d")
-except ImportError:  # pragma: no cover - another numpy's layout
-    _solve = np.linalg.solve
 
 #: Noise figures (SI, per second where a rate): the filter's tuning.
 ACCEL_NOISE = 0.2  # m/s^2 / sqrt(Hz): the IMU's noise plus what the model leaves out (lever arm)
@@ -42,74 +40,103 @@ SLIP_GATE_MPS = 0.15
 #: How much less a foot's terms count with no trust (Cheetah's factor 1 + 100 (1 - trust)).
 DISTRUST = 100.0
 
-_I3 = np.eye(3)
+_POS_R = KIN_POS_NOISE**2
+_VEL_R = KIN_VEL_NOISE**2
+_HEIGHT_R = HEIGHT_NOISE**2
 
-
-@cache
-def _transition(dt: float) -> np.ndarray:
-    A = np.eye(12)
-    A[0:3, 3:6] = _I3 * dt
-    return A
+AxisState = tuple[float, float, float, float]  # [p, v, p_left, p_right] along one axis
+#: Its 4x4 covariance, symmetric, packed as the upper triangle by rows:
+#: (P00, P01, P02, P03, P11, P12, P13, P22, P23, P33).
+AxisCov = tuple[float, float, float, float, float, float, float, float, float, float]
+#: The packed indices of each column of the covariance (the column of state p, v, p_left, p_right).
+_COLUMN = tuple(itemgetter(*col) for col in ((0, 1, 2, 3), (1, 4, 5, 6), (2, 5, 7, 8), (3, 6, 8, 9)))
+_UNPACK = ((0, 1, 2, 3), (1, 4, 5, 6), (2, 5, 7, 8), (3, 6, 8, 9))  # P[i][j] = packed[_UNPACK[i][j]]
 
 
 class LegOdometry:
     """Position and velocity of the trunk from the IMU and the legs."""
 
-    def __init__(self, base_pos, foot_pos: list[np.ndarray]):
-        self.x = np.concatenate([np.asarray(base_pos, dtype=float), np.zeros(3), *foot_pos])
-        self.P = np.diag([1e-6] * 3 + [1e-4] * 3 + [1e-6] * 6)
+    def __init__(self, base_pos: Sequence[float], foot_pos: Sequence[Sequence[float]]):
+        left, right = foot_pos
+        self.axes: list[AxisState] = [(float(base_pos[a]), 0.0, float(left[a]), float(right[a])) for a in range(3)]
+        self.covs: list[AxisCov] = [(1e-6, 0.0, 0.0, 0.0, 1e-4, 0.0, 0.0, 1e-6, 0.0, 1e-6)] * 3
 
     @property
     def pos(self) -> np.ndarray:
-        return self.x[0:3]
+        return np.array([s[0] for s in self.axes])
 
     @property
     def vel(self) -> np.ndarray:
-        return self.x[3:6]
+        return np.array([s[1] for s in self.axes])
+
+    @property
+    def x(self) -> np.ndarray:
+        """The 12-state ``[p, v, p_left, p_right]`` (a copy, for inspection)."""
+        return np.array([self.axes[a][k] for k in range(4) for a in range(3)])
+
+    @property
+    def P(self) -> np.ndarray:
+        """The 12x12 covariance in the order of ``x`` (a copy, for inspection)."""
+        out = np.zeros((12, 12))
+        for a, cov in enumerate(self.covs):
+            idx = [3 * k + a for k in range(4)]
+            out[np.ix_(idx, idx)] = np.asarray(cov)[np.array(_UNPACK)]
+        return out
+
+    def pos_vel(self) -> tuple[list[float], list[float]]:
+        """Position and velocity as floats (the hot path's read)."""
+        return [s[0] for s in self.axes], [s[1] for s in self.axes]
 
     def predict(self, accel_world: Sequence[float], dt: float, trust: list[float]) -> None:
         """Advance ``dt`` under the world acceleration ``accel_world`` (gravity included)."""
-        x, P = self.x, self.P
-        px, py, pz, vx, vy, vz = x[0:6].tolist()
-        ax, ay, az = accel_world
-        # p += v dt + a dt^2 / 2 and v += a dt, numpy's element-wise operations in floats
-        x[0:6] = (px + (vx * dt + 0.5 * ax * dt * dt), py + (vy * dt + 0.5 * ay * dt * dt),
-                  pz + (vz * dt + 0.5 * az * dt * dt), vx + ax * dt, vy + ay * dt, vz + az * dt)
-        A = _transition(dt)
-        P = A @ P @ A.T
-        q = [POS_PROCESS**2 * dt] * 3 + [ACCEL_NOISE**2 * dt] * 3
-        for k in trust:
-            foot = FOOT_PROCESS**2 * (1.0 + DISTRUST * (1.0 - k)) if k > 0.0 else FOOT_AIR_PROCESS**2
-            q += [foot * dt] * 3
-        P.reshape(-1)[:: len(x) + 1] += q  # the diagonal
-        self.P = P
+        q_pos, q_vel = POS_PROCESS**2 * dt, ACCEL_NOISE**2 * dt
+        q_left, q_right = ((FOOT_PROCESS**2 * (1.0 + DISTRUST * (1.0 - k)) if k > 0.0 else FOOT_AIR_PROCESS**2) * dt
+                           for k in trust)
+        for a, acc in enumerate(accel_world):
+            p, v, left, right = self.axes[a]
+            self.axes[a] = (p + (v * dt + 0.5 * acc * dt * dt), v + acc * dt, left, right)
+            # P <- A P A^T + Q with A = I + dt e_p e_v^T: row and column p change, then the diagonal
+            c00, c01, c02, c03, c11, c12, c13, c22, c23, c33 = self.covs[a]
+            r1 = c01 + dt * c11
+            self.covs[a] = (c00 + dt * c01 + dt * r1 + q_pos, r1, c02 + dt * c12, c03 + dt * c13,
+                            c11 + q_vel, c12, c13, c22 + q_left, c23, c33 + q_right)
 
     def correct(self, rel_pos: list[Sequence[float]], rel_vel: list[Sequence[float]], trust: list[float]) -> None:
         """Fuse the legs: ``rel_pos[i] = R r_i`` and ``rel_vel[i] = R (omega x r_i + r_i')`` (world).
 
-        A foot in the air (trust 0) gives only its position relative to the trunk."""
-        vx, vy, vz = self.x[3:6].tolist()
-        loaded = tuple(k > 0.0 and _agrees(rel_vel[i], vx, vy, vz) for i, k in enumerate(trust))
-        H = _measurement_matrix(loaded)
-        z, r = [], []
-        for i in range(len(trust)):
-            px, py, pz = rel_pos[i]
-            z += (-px, -py, -pz)
-            r += _POS_R
-            if loaded[i]:
-                scale = 1.0 + DISTRUST * (1.0 - trust[i])
-                mx, my, mz = rel_vel[i]
-                z += (-mx, -my, -mz, 0.0)
-                r += [n * scale for n in _VEL_HEIGHT_R]
-        z = np.array(z)
-        P = self.P
-        HP = H @ P
-        S = HP @ H.T
-        S.reshape(-1)[:: len(r) + 1] += r  # the diagonal
-        K = _solve(S, HP).T
-        self.x = self.x + K @ (z - H @ self.x)
-        ikh = _I12 - K @ H
-        self.P = ikh @ P @ ikh.T + (K * r) @ K.T
+        A foot in the air (trust 0) gives only its position relative to the trunk. Per axis, the
+        measurements go in one at a time: each foot's position from the trunk (``h = e_p - e_foot``),
+        the trunk velocity from each loaded leg (``h = e_v``) and, on z, each loaded sole's height
+        (``h = e_foot``)."""
+        vx, vy, vz = (s[1] for s in self.axes)
+        loaded = [k > 0.0 and _agrees(rel_vel[i], vx, vy, vz) for i, k in enumerate(trust)]
+        scale = [1.0 + DISTRUST * (1.0 - k) for k in trust]
+        col_p, col_v = _COLUMN[0], _COLUMN[1]
+        for a in range(3):
+            s, c = self.axes[a], self.covs[a]
+            for i in (0, 1):
+                foot = 2 + i
+                u0, u1, u2, u3 = col_p(c)
+                w0, w1, w2, w3 = _COLUMN[foot](c)
+                b = (u0 - w0, u1 - w1, u2 - w2, u3 - w3)
+                s, c = _fuse(s, c, b, b[0] - b[foot] + _POS_R, -rel_pos[i][a] - (s[0] - s[foot]))
+                if loaded[i]:
+                    s, c = _fuse(s, c, col_v(c), c[4] + _VEL_R * scale[i], -rel_vel[i][a] - s[1])
+                    if a == 2:  # the sole on the ground: p_i,z = 0
+                        b = _COLUMN[foot](c)
+                        s, c = _fuse(s, c, b, b[foot] + _HEIGHT_R * scale[i], -s[foot])
+            self.axes[a], self.covs[a] = s, c
+
+
+def _fuse(s: AxisState, c: AxisCov, b: Sequence[float], var: float, innovation: float) -> tuple[AxisState, AxisCov]:
+    """One scalar measurement into one axis's filter: ``b = P h^T``, ``var = h P h^T + r`` (the
+    innovation's variance); the new state ``x + b innovation / var`` and covariance ``P - b b^T / var``."""
+    b0, b1, b2, b3 = b
+    k0, k1, k2, k3 = b0 / var, b1 / var, b2 / var, b3 / var
+    c00, c01, c02, c03, c11, c12, c13, c22, c23, c33 = c
+    return ((s[0] + k0 * innovation, s[1] + k1 * innovation, s[2] + k2 * innovation, s[3] + k3 * innovation),
+            (c00 - k0 * b0, c01 - k0 * b1, c02 - k0 * b2, c03 - k0 * b3, c11 - k1 * b1, c12 - k1 * b2,
+             c13 - k1 * b3, c22 - k2 * b2, c23 - k2 * b3, c33 - k3 * b3))
 
 
 def _agrees(rel_vel: Sequence[float], vx: float, vy: float, vz: float) -> bool:
@@ -119,25 +146,3 @@ def _agrees(rel_vel: Sequence[float], vx: float, vy: float, vz: float) -> bool:
     mx, my, mz = rel_vel
     dx, dy, dz = -mx - vx, -my - vy, -mz - vz
     return dx * dx + dy * dy + dz * dz <= SLIP_GATE_MPS * SLIP_GATE_MPS
-
-
-_I12 = np.eye(12)
-_POS_R = [KIN_POS_NOISE**2] * 3
-_VEL_HEIGHT_R = [KIN_VEL_NOISE**2] * 3 + [HEIGHT_NOISE**2]
-
-
-@cache
-def _measurement_matrix(loaded: tuple[bool, ...]) -> np.ndarray:
-    """Rows per foot: its position from the trunk (3); if loaded, the trunk velocity (3) and its height."""
-    rows = []
-    for i, on in enumerate(loaded):
-        foot = 6 + 3 * i
-        pos = np.zeros((3, 12))
-        pos[:, 0:3], pos[:, foot : foot + 3] = _I3, -_I3
-        rows.append(pos)
-        if on:
-            vel = np.zeros((4, 12))
-            vel[0:3, 3:6] = _I3
-            vel[3, foot + 2] = 1.0
-            rows.append(vel)
-    return np.vstack(rows)
