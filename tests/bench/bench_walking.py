@@ -37,7 +37,7 @@ ROUNDS = int(os.environ.get("BENCH_ROUNDS", "3"))
 STAGES: dict[str, list[tuple[str, tuple[str, ...]]]] = {
     "controller": [("controller", ("step",))],
     "estimator": [("controller.estimator", ("update",))],
-    "sensors": [("world.sensors", ("capture", "capture_joints", "end_tick", "readings"))],
+    "sensors": [("world.sensors", ("capture", "capture_joints", "capture_step", "end_tick", "readings"))],
     "physics": [("world", ("advance",))],
     "measurement": [("world", ("truth", "measure"))],
     "log": [("plant.logger", ("record",)), ("plant.estimation", ("add",))],

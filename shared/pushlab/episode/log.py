@@ -23,7 +23,7 @@ from pushlab.config import GRAVITY
 from pushlab.episode.config import EpisodeConfig
 from pushlab.state import JointCommand, SensorReadings
 from pushlab.vocabulary import RECOVERY_STRATEGIES, Strategy, StrategySet, Support
-from pushlab.world.measurement import ZmpMeasurement
+from pushlab.world.measurement import DeferredMeasurement, ZmpMeasurement
 from pushlab.world.truth import GroundTruth
 
 #: The ground-truth fields the trajectory hash covers, in this order, as float64 bytes.
@@ -118,10 +118,15 @@ def _row_values(state: GroundTruth, readings: SensorReadings, cmd: JointCommand 
     )
 
 
-def _measurement_values(meas: ZmpMeasurement) -> tuple:
-    """The measurement's values of a row (``_MEASURED``'s order)."""
-    return (meas.capture_point, _nan_if_none(meas.margin), _nan_if_none(meas.safe_margin), meas.region,
-            _nan_if_none(meas.cp_margin))
+def _measurement_values(meas: ZmpMeasurement | DeferredMeasurement) -> tuple:
+    """The measurement's values of a row (``_MEASURED``'s order); of a deferred one, only these
+    are computed (``DeferredMeasurement.margins``)."""
+    if isinstance(meas, DeferredMeasurement):
+        cp, margin, safe_margin, region, cp_margin = meas.margins()
+    else:
+        cp, margin, safe_margin, region, cp_margin = (meas.capture_point, meas.margin, meas.safe_margin, meas.region,
+                                                      meas.cp_margin)
+    return cp, _nan_if_none(margin), _nan_if_none(safe_margin), region, _nan_if_none(cp_margin)
 
 
 #: The log's columns (``LogRow``'s fields, in order) and the numpy dtype of each column.
@@ -144,6 +149,7 @@ class EpisodeLogger:
         self._pending: list[ZmpMeasurement] = []  # the measurements of the rows not yet in _measured
         self._hash = hashlib.sha256()
         self._hashed = 0  # rows in the hash
+        self._converted: tuple[int, dict[str, np.ndarray]] | None = None  # (rows, their arrays), see _arrays
 
     def record(self, state: GroundTruth, readings: SensorReadings, cmd: JointCommand | None, meas: ZmpMeasurement,
                answer: JointCommand | None = None) -> None:
@@ -178,13 +184,24 @@ class EpisodeLogger:
         return self._hash.hexdigest()
 
     def log(self) -> dict[str, np.ndarray]:
-        """The columns as arrays: str columns as numpy strings, int columns as ints, the rest floats."""
+        """The columns as arrays: str columns as numpy strings, int columns as ints, the rest floats
+        (the caller's own copies)."""
+        return {k: v.copy() for k, v in self._arrays().items()}
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """The columns as arrays, converted once per number of rows (the summary and ``log()``
+        read the same ones: converting 5,000 rows of lists costs about 30 ms)."""
+        rows = self.rows
+        n = len(rows["t"])
+        if self._converted is not None and self._converted[0] == n:
+            return self._converted[1]
         out = {}
-        for k, v in self.rows.items():
+        for k, v in rows.items():
             dtype = COLUMN_DTYPES[k]
             out[k] = np.asarray(v, dtype=object).astype(str) if dtype is str else np.asarray(v, dtype=float)
             if dtype is int:
                 out[k] = out[k].astype(int)
+        self._converted = (n, out)
         return out
 
     def push_outcomes(self, log: dict, pushes: list, fell: bool) -> list[dict]:
@@ -196,7 +213,7 @@ class EpisodeLogger:
         return out
 
     def summary(self, pushes: list, fell: bool, wall_time_s: float, extra: dict | None = None) -> dict:
-        log = self.log()
+        log = self._arrays()
         after = log["steps_completed"] >= 1  # ticks after the first step
         safe = log["safe_margin"][after]
         margin = log["margin"][after]

@@ -2,8 +2,9 @@
 capture-point margins (``ZmpMeasurement``, the ``pushlab/<robot>/zmp`` message).
 
 No controller reads these, so the world hands out a ``DeferredMeasurement``: the inputs taken
-now, the polygons and margins computed when a field is first read (for the episode's log, when
-the log is read; for the ``zmp`` message, when it is sent)."""
+now, the polygons and margins computed when a field is first read (for the ``zmp`` message, when it
+is sent), or only the margins (``DeferredMeasurement.margins``, for the episode's log when the
+log is read)."""
 
 from __future__ import annotations
 
@@ -46,24 +47,54 @@ def measure(
 ) -> ZmpMeasurement:
     """Support polygon, region and margins of the soles in contact, the measured ZMP and the COM
     (position and velocity: the capture point of the linear inverted pendulum at the COM height)."""
+    poly, safe, (cp, margin, safe_margin, region, cp_margin) = _polygons_and_margins(
+        soles, zmp, com, com_vel, sole_half_length, sole_half_width)
+    return ZmpMeasurement(
+        zmp=None if zmp is None else list(zmp),
+        zmp_ref=list(zmp_ref),
+        support_polygon=[] if poly is None else [list(p) for p in poly],
+        safe_polygon=[] if safe is None else [list(p) for p in safe],
+        region=region,
+        margin=margin,
+        safe_margin=safe_margin,
+        capture_point=cp,
+        cp_margin=cp_margin,
+        com=[float(c) for c in com],
+        contact=contact,
+    )
+
+
+#: What the episode's log keeps of a measurement: capture point, margin, safe margin, region, CP margin.
+Margins = tuple[list[float], float | None, float | None, str, float | None]
+
+
+def margins(
+    soles: Sequence[Sole],
+    zmp: tuple[float, float] | None,
+    zmp_ref: Sequence[float],
+    com: Sequence[float],
+    com_vel: Sequence[float],
+    contact: list[bool],
+    sole_half_length: float,
+    sole_half_width: float,
+) -> Margins:
+    """The log's part of ``measure(...)`` (the same numbers), without building the message."""
+    return _polygons_and_margins(soles, zmp, com, com_vel, sole_half_length, sole_half_width)[2]
+
+
+def _polygons_and_margins(soles, zmp, com, com_vel, sole_half_length, sole_half_width):
     poly = support_polygon(soles, sole_half_length, sole_half_width)
     safe = support_polygon(soles, sole_half_length, sole_half_width, SAFE_MARGIN_M)
     omega = math.sqrt(GRAVITY / max(float(com[2]), 1e-3))
     has = zmp is not None and poly is not None
     safe_margin = signed_distance(safe, zmp) if has else None
     cp = (float(com[0] + com_vel[0] / omega), float(com[1] + com_vel[1] / omega))
-    return ZmpMeasurement(
-        zmp=None if zmp is None else list(zmp),
-        zmp_ref=list(zmp_ref),
-        support_polygon=[] if poly is None else [list(p) for p in poly],
-        safe_polygon=[] if safe is None else [list(p) for p in safe],
-        region=classify_region(zmp, soles, safe, safe_margin=safe_margin) if has else Region.OUTSIDE,
-        margin=signed_distance(poly, zmp) if has else None,
-        safe_margin=safe_margin,
-        capture_point=list(cp),
-        cp_margin=signed_distance(poly, cp) if poly is not None else None,
-        com=[float(c) for c in com],
-        contact=contact,
+    return poly, safe, (
+        list(cp),
+        signed_distance(poly, zmp) if has else None,
+        safe_margin,
+        classify_region(zmp, soles, safe, safe_margin=safe_margin) if has else Region.OUTSIDE,
+        signed_distance(poly, cp) if poly is not None else None,
     )
 
 
@@ -82,6 +113,13 @@ class DeferredMeasurement:
             self._args = ()
         return self._value
 
+    def margins(self) -> Margins:
+        """``margins(*args)``: the log's values, without resolving the whole measurement."""
+        v = self._value
+        if v is not None:
+            return (v.capture_point, v.margin, v.safe_margin, v.region, v.cp_margin)
+        return margins(*self._args)
+
     def __getattr__(self, name: str):
         if name.startswith("_"):  # copy, pickle and unset slots: no forwarding (it would recurse)
             raise AttributeError(name)
@@ -91,4 +129,4 @@ class DeferredMeasurement:
         return self.resolve().to_dict()
 
 
-__all__ = ["DeferredMeasurement", "ZmpMeasurement", "measure"]
+__all__ = ["DeferredMeasurement", "Margins", "ZmpMeasurement", "margins", "measure"]

@@ -9,7 +9,8 @@ support polygon, region and margins (``pushlab.world.measurement``) of the plant
 
 Hot path (every control tick): ``apply`` (slices into MuJoCo's arrays), ``advance`` (``mj_step``
 per physics step, the first without the position and velocity stages the last ``mj_forward``
-left), ``truth`` (contact forces summed from ``efc_force``) and ``sense``.
+left: the state is checked unmoved by comparing its bytes, which costs 1 us where
+``np.array_equal`` costs 10-40), ``truth`` (contact forces summed from ``efc_force``) and ``sense``.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ class World:
         self._zmp_ref = [0.0, 0.0]
         self._gains: tuple[list[float], list[float]] | None = None
         self._truth: GroundTruth | None = None
-        self._forwarded: tuple[np.ndarray, np.ndarray] | None = None  # qpos, qvel of the last mj_forward
+        self._forwarded: tuple[bytes, bytes] | None = None  # qpos, qvel of the last mj_forward (their bytes)
 
     # -- lifecycle -----------------------------------------------------------------------------
     def reset(self, initial, seed: int = 0) -> SensorReadings:
@@ -84,7 +85,7 @@ class World:
         self.delivery.reset(seed)
         self.seq = 0
         mujoco.mj_forward(m, d)
-        self._forwarded = (d.qpos.copy(), d.qvel.copy())
+        self._forwarded = (d.qpos.tobytes(), d.qvel.tobytes())
         self._truth = None
         self.sensors.reset(d, seed)
         return self.sense()
@@ -123,26 +124,28 @@ class World:
         """The physics of one control period under ``cmd`` (pushes included).
 
         The sensors sample every physics step: ``mj_step`` leaves the sensor values of the state
-        it started from (and qpos / qvel of the next one), so a sample takes the joints before
-        steps 2..n and the sensor values after them, and the final ``mj_forward`` gives the last:
-        the states at t0 + 1 .. t0 + n physics steps (t0's own sample closed the previous tick)."""
+        it started from (and qpos / qvel of the next one), so each sample takes its joints after
+        the step before it and its sensor values after the step from it (``capture_step`` does
+        both), and the final ``mj_forward`` gives the last one's sensor values: the states at
+        t0 + 1 .. t0 + n physics steps (t0's own sample closed the previous tick)."""
         m, d = self.model, self.data
         self.apply(cmd)
         self.delivery.start()
         fwd = self._forwarded
-        if fwd is not None and np.array_equal(d.qpos, fwd[0]) and np.array_equal(d.qvel, fwd[1]):
+        if fwd is not None and d.qpos.tobytes() == fwd[0] and d.qvel.tobytes() == fwd[1]:
             self._first_step()  # nothing (a launched ball, a caller) moved the state since mj_forward
         else:
             mujoco.mj_step(m, d)
+        sensors = self.sensors
+        sensors.capture_joints(d)
         for _ in range(1, self.nstep):
-            self.sensors.capture_joints(d)
             mujoco.mj_step(m, d)
-            self.sensors.capture(d, joints=False)
+            sensors.capture_step(d)
         self.delivery.update()
         mujoco.mj_forward(m, d)
-        self._forwarded = (d.qpos.copy(), d.qvel.copy())
-        self.sensors.capture(d)
-        self.sensors.end_tick()
+        self._forwarded = (d.qpos.tobytes(), d.qvel.tobytes())
+        sensors.capture(d, joints=False)  # the last sample's joints came with the last mj_step
+        sensors.end_tick()
         self.seq += 1
         self._truth = None
 

@@ -21,8 +21,8 @@ Figures of the ``realistic`` profile (``../shared/control-notes.md`` has the sou
 - ankle 6-axis force/torque, ATI Mini58 SI-1400-60 class (a Mini45 saturates at our 30 N m):
   0.6 N (x, y), 1 N (z), 0.015 N m per sample, zeroed at start (no offset); 2 ms latency.
 
-Hot path: ``capture_joints`` / ``capture`` at every physics step (slices of MuJoCo's arrays,
-the views taken once per ``MjData``), ``end_tick`` and ``readings`` once per control tick. The
+Hot path: ``capture_step`` after every physics step (slices of MuJoCo's arrays, the views taken
+once per ``MjData``), ``end_tick`` and ``readings`` once per control tick. The
 noise is drawn ``NOISE_BLOCK_TICKS`` ticks at a time (the same draws as tick by tick: a
 ``Generator`` fills an array element by element), the bias random walk summed over the block
 once, and the drives' velocity filter is one product with a constant matrix per tick
@@ -184,6 +184,21 @@ class SensorSuite:
         _, q, qd = self._sources(data)
         raw[_Q] = q
         raw[_QD] = qd
+
+    def capture_step(self, data: mujoco.MjData) -> None:
+        """After an ``mj_step``: its sensor values close the sample whose joints were taken before
+        it, and the new joint state opens the next (``capture_joints`` and ``capture(joints=False)``
+        in one call)."""
+        i = self._i
+        if i + 1 >= self.n:
+            raise RuntimeError(f"more than {self.n} samples in one control tick")
+        raw = self._raw
+        sensors, q, qd = self._sources(data)
+        raw[i, 0:18] = sensors
+        nxt = raw[i + 1]
+        nxt[_Q] = q
+        nxt[_QD] = qd
+        self._i = i + 1
 
     def capture(self, data: mujoco.MjData, joints: bool = True) -> None:
         """Store the exact sensor values of one physics step (``n`` per control tick); with
