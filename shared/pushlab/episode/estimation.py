@@ -32,27 +32,42 @@ def _sq(a, b) -> float:
 
 
 class EstimationScore:
-    """Squared errors summed over the ticks of an episode."""
+    """Squared errors summed over the ticks of an episode.
+
+    Hot path (every tick): ``add`` keeps the pair and nothing else; the errors are summed, in the
+    same order and the same arithmetic, when the score is read (``n``, ``summary``)."""
 
     def __init__(self) -> None:
-        self.n = 0
+        self._n = 0
         self._sums = dict.fromkeys(("base_vel", "com_vel", "com_pos", "orientation", "tilt"), 0.0)
+        self._pending: list[tuple[GroundTruth, JointCommand]] = []
 
     def add(self, truth: GroundTruth, cmd: JointCommand) -> None:
+        self._pending.append((truth, cmd))
+
+    @property
+    def n(self) -> int:
+        """The ticks scored."""
+        return self._n + len(self._pending)
+
+    def _fold(self) -> None:
         s = self._sums
-        s["base_vel"] += _sq(cmd.est_base_linvel, truth.base_linvel)
-        s["com_vel"] += _sq(cmd.est_com_vel, truth.com_vel)
-        s["com_pos"] += _sq(cmd.est_com, truth.com)
-        s["orientation"] += _quat_angle(cmd.est_base_quat, truth.base_quat) ** 2
-        a, b = _tilt(cmd.est_base_quat), _tilt(truth.base_quat)
-        cos_tilt = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-        s["tilt"] += math.acos(min(1.0, max(-1.0, cos_tilt))) ** 2
-        self.n += 1
+        for truth, cmd in self._pending:
+            s["base_vel"] += _sq(cmd.est_base_linvel, truth.base_linvel)
+            s["com_vel"] += _sq(cmd.est_com_vel, truth.com_vel)
+            s["com_pos"] += _sq(cmd.est_com, truth.com)
+            s["orientation"] += _quat_angle(cmd.est_base_quat, truth.base_quat) ** 2
+            a, b = _tilt(cmd.est_base_quat), _tilt(truth.base_quat)
+            cos_tilt = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+            s["tilt"] += math.acos(min(1.0, max(-1.0, cos_tilt))) ** 2
+        self._n += len(self._pending)
+        self._pending.clear()
 
     def summary(self) -> dict:
         """``base_vel_rms_mps``, ``com_vel_rms_mps``, ``com_pos_rms_m``, ``orientation_rms_rad``, ``tilt_rms_rad``."""
         names = {"base_vel": "base_vel_rms_mps", "com_vel": "com_vel_rms_mps", "com_pos": "com_pos_rms_m",
                  "orientation": "orientation_rms_rad", "tilt": "tilt_rms_rad"}
-        if not self.n:
+        self._fold()
+        if not self._n:
             return dict.fromkeys(names.values())
-        return {names[k]: math.sqrt(v / self.n) for k, v in self._sums.items()}
+        return {names[k]: math.sqrt(v / self._n) for k, v in self._sums.items()}

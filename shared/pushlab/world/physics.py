@@ -61,6 +61,7 @@ class World:
         self.sole_geom = {leg: m.geom(g).id for leg, g in robot.SOLE_GEOMS.items()}
         self.geom_leg = {gid: leg for leg, gid in self.sole_geom.items()}
         self.sole_site = {leg: m.site(s).id for leg, s in robot.SOLE_SITES.items()}
+        self._sole_sites = [self.sole_site[leg] for leg in robot.LEGS]
         self.sensors = SensorSuite(m, self.nstep, sensors)
         self.weight = self.geo.mass * GRAVITY
         self.seq = 0
@@ -193,29 +194,30 @@ class World:
         return self._truth
 
     def _ground_truth(self) -> GroundTruth:
+        """Hot path (every tick): MuJoCo's arrays read by one ``tolist`` each, sliced as lists."""
         d = self.data
         mujoco.mj_subtreeVel(self.model, d)
         force, zmp, cop = self._contact_forces()
         self._last_force, self._last_zmp = force, zmp
-        feet_pos = [d.site_xpos[self.sole_site[leg]].tolist() for leg in robot.LEGS]
-        feet_yaw = [
-            math.atan2(d.site_xmat[self.sole_site[leg]][3], d.site_xmat[self.sole_site[leg]][0])
-            for leg in robot.LEGS
-        ]
+        qpos, qvel = d.qpos.tolist(), d.qvel.tolist()
+        q = qpos[self._q] if isinstance(self._q, slice) else [qpos[i] for i in self.qadr]
+        qd = qvel[self._v] if isinstance(self._v, slice) else [qvel[i] for i in self.vadr]
+        xpos, xmat = d.site_xpos, d.site_xmat
+        soles = [(xpos[i].tolist(), xmat[i].tolist()) for i in self._sole_sites]  # ints: no fancy indexing
         return GroundTruth(
             seq=self.seq,
             t=float(d.time),
-            q=d.qpos[self._q].tolist(),
-            qd=d.qvel[self._v].tolist(),
-            base_pos=d.qpos[0:3].tolist(),
-            base_quat=d.qpos[3:7].tolist(),
-            base_linvel=d.qvel[0:3].tolist(),
-            base_angvel=d.qvel[3:6].tolist(),
+            q=q,
+            qd=qd,
+            base_pos=qpos[0:3],
+            base_quat=qpos[3:7],
+            base_linvel=qvel[0:3],
+            base_angvel=qvel[3:6],
             com=d.subtree_com[self.trunk].tolist(),
             com_vel=d.subtree_linvel[self.trunk].tolist(),
             foot_force=[force[leg] for leg in robot.LEGS],
-            foot_pos=feet_pos,
-            foot_yaw=feet_yaw,
+            foot_pos=[p for p, _ in soles],
+            foot_yaw=[math.atan2(r[3], r[0]) for _, r in soles],
             zmp=zmp,
             foot_cop=[cop[leg] for leg in robot.LEGS],
         )
@@ -232,19 +234,20 @@ class World:
 
     def measure(self) -> DeferredMeasurement:
         """Support polygon, region and margins of the plant's current state (a ``ZmpMeasurement``
-        computed when first read: the inputs are copied now)."""
-        self.truth()
+        computed when first read). Hot path (every tick): its inputs are the ground truth's lists
+        (the soles in contact as ``soles_in_contact`` gives them, the same numbers)."""
+        tr = self.truth()
         g = self.geo
-        soles = self.soles_in_contact()
-        zmp = None if self._last_zmp is None else (float(self._last_zmp[0]), float(self._last_zmp[1]))
-        d = self.data
-        contact = [bool(self._last_force[leg] > CONTACT_FRACTION * self.weight) for leg in robot.LEGS]
+        limit = CONTACT_FRACTION * self.weight
+        contact = [f > limit for f in tr.foot_force]
+        soles = [(tr.foot_pos[i], tr.foot_yaw[i]) for i in range(len(contact)) if contact[i]]
+        zmp = None if tr.zmp is None else (float(tr.zmp[0]), float(tr.zmp[1]))
         return DeferredMeasurement(
             soles,
             zmp,
             self._zmp_ref,
-            d.subtree_com[self.trunk].tolist(),
-            d.subtree_linvel[self.trunk].tolist(),
+            tr.com,
+            tr.com_vel,
             contact,
             g.sole_half_length,
             g.sole_half_width,
@@ -270,9 +273,9 @@ def sole_contact_forces(d: mujoco.MjData, floor: int, geom_leg: dict[int, str], 
     if n:
         con = d.contact
         efc = d.efc_force.tolist()
-        rows = zip(con.geom1[:n].tolist(), con.geom2[:n].tolist(), con.efc_address[:n].tolist(),
-                   con.dim[:n].tolist(), con.pos[:n, :2].tolist(), strict=True)
-        for g1, g2, adr, dim, pos in rows:
+        rows = zip(con.geom[:n].tolist(), con.efc_address[:n].tolist(), con.dim[:n].tolist(), con.pos[:n].tolist(),
+                   strict=True)
+        for (g1, g2), adr, dim, pos in rows:
             leg = geom_leg.get(g2) if g1 == floor else geom_leg.get(g1) if g2 == floor else None
             if leg is None or adr < 0:
                 continue
