@@ -232,7 +232,7 @@ class WalkingController:
     def _attitude(self, state: Estimate, targets: _Targets, fb: StabilizerOutput, hip_active: bool,
                   q_des: np.ndarray) -> None:
         """Ankle offsets of the stabiliser; trunk roll and pitch (unless the hip acts) and heading."""
-        quat = state.base_quat.tolist()
+        quat = list(state.base_quat)
         roll, pitch = trunk_roll_pitch(quat)
         trunk_gain = 0.0 if hip_active else self.opt.gains.trunk
         for leg in robot.LEGS:
@@ -307,7 +307,7 @@ class WalkingController:
         w = self.omega
         rx, ry = px + pvx / w, py + pvy / w  # the pattern's capture point
         cx, cy = com.tolist()
-        vx, vy = state.com_vel[0:2].tolist()
+        vx, vy = state.com_vel[0:2]
         xi_err = np.array((cx + vx / w - rx, cy + vy / w - ry))
         ph = self.pattern.phase
         self.timing.dcm.update(xi_err + (rx, ry), xi_err, not self.supervisor.recovering)
@@ -361,11 +361,11 @@ def _floats(v) -> list[float]:
 
 
 def _estimate_report(e: Estimate) -> dict:
-    """The estimate's telemetry fields of ``JointCommand`` (the arrays' floats, by ``tolist``)."""
+    """The estimate's telemetry fields of ``JointCommand`` (its float tuples as lists)."""
     return {
-        "est_base_pos": e.base_pos.tolist(), "est_base_quat": e.base_quat.tolist(),
-        "est_base_linvel": e.base_linvel.tolist(), "est_com": e.com.tolist(), "est_com_vel": e.com_vel.tolist(),
-        "est_zmp": None if e.zmp is None else e.zmp.tolist(), "est_foot_force": _floats(e.foot_force),
+        "est_base_pos": list(e.base_pos), "est_base_quat": list(e.base_quat),
+        "est_base_linvel": list(e.base_linvel), "est_com": list(e.com), "est_com_vel": list(e.com_vel),
+        "est_zmp": None if e.zmp is None else list(e.zmp), "est_foot_force": _floats(e.foot_force),
     }
 
 

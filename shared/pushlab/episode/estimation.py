@@ -34,16 +34,22 @@ def _sq(a, b) -> float:
 class EstimationScore:
     """Squared errors summed over the ticks of an episode.
 
-    Hot path (every tick): ``add`` keeps the pair and nothing else; the errors are summed, in the
-    same order and the same arithmetic, when the score is read (``n``, ``summary``)."""
+    Hot path (every tick): ``add`` keeps the compared values; the errors are summed ``FOLD_TICKS``
+    ticks at a time and when the score is read (``n``, ``summary``), in the same order and the same
+    arithmetic as tick by tick."""
+
+    FOLD_TICKS = 256
 
     def __init__(self) -> None:
         self._n = 0
         self._sums = dict.fromkeys(("base_vel", "com_vel", "com_pos", "orientation", "tilt"), 0.0)
-        self._pending: list[tuple[GroundTruth, JointCommand]] = []
+        self._pending: list[tuple] = []  # (estimate, truth) of base velocity, COM velocity, COM, orientation
 
     def add(self, truth: GroundTruth, cmd: JointCommand) -> None:
-        self._pending.append((truth, cmd))
+        self._pending.append((cmd.est_base_linvel, truth.base_linvel, cmd.est_com_vel, truth.com_vel, cmd.est_com,
+                              truth.com, cmd.est_base_quat, truth.base_quat))
+        if len(self._pending) >= self.FOLD_TICKS:
+            self._fold()
 
     @property
     def n(self) -> int:
@@ -52,12 +58,12 @@ class EstimationScore:
 
     def _fold(self) -> None:
         s = self._sums
-        for truth, cmd in self._pending:
-            s["base_vel"] += _sq(cmd.est_base_linvel, truth.base_linvel)
-            s["com_vel"] += _sq(cmd.est_com_vel, truth.com_vel)
-            s["com_pos"] += _sq(cmd.est_com, truth.com)
-            s["orientation"] += _quat_angle(cmd.est_base_quat, truth.base_quat) ** 2
-            a, b = _tilt(cmd.est_base_quat), _tilt(truth.base_quat)
+        for est_vel, vel, est_com_vel, com_vel, est_com, com, est_quat, quat in self._pending:
+            s["base_vel"] += _sq(est_vel, vel)
+            s["com_vel"] += _sq(est_com_vel, com_vel)
+            s["com_pos"] += _sq(est_com, com)
+            s["orientation"] += _quat_angle(est_quat, quat) ** 2
+            a, b = _tilt(est_quat), _tilt(quat)
             cos_tilt = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
             s["tilt"] += math.acos(min(1.0, max(-1.0, cos_tilt))) ** 2
         self._n += len(self._pending)

@@ -14,7 +14,7 @@ zero yaw, and position and yaw drift in it as they do on a real robot (neither i
 these sensors). The walk is planned in that frame and re-anchored where the feet land.
 
 Hot path (every control tick): 3-vectors and 3x3 rotations in plain floats (``control.vec3``),
-the odometry as three per-axis filters in floats; the ``Estimate`` gets numpy arrays once, at the end.
+the odometry as three per-axis filters in floats; the ``Estimate`` holds float tuples.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from pushlab.control.estimation.body import BodyKinematics
 from pushlab.control.estimation.contact import BREAK_N, ContactDetector
 from pushlab.control.estimation.odometry import LegOdometry
 from pushlab.control.estimation.wrench import foot_model, ground_reaction
-from pushlab.control.vec3 import Mat3, Vec3, add, cross, mat_mul, mat_vec
+from pushlab.control.vec3 import Mat3, Quat, Vec3, add, cross, mat_mul, mat_vec
 from pushlab.state import SensorReadings
 
 #: The specific force handed on (push detection) is the mean over this many of the latest IMU
@@ -46,26 +46,27 @@ _GRAVITY = (0.0, 0.0, -GRAVITY)
 
 @dataclass
 class Estimate:
-    """The estimated state of one tick (estimator's world frame)."""
+    """The estimated state of one tick (estimator's world frame), in float tuples (the controller
+    makes arrays of what it computes with: ``np.asarray(state.com[:2])``)."""
 
     t: float
     q: list[float]  # the encoders, as read
-    base_pos: np.ndarray
-    base_quat: np.ndarray  # (w, x, y, z)
-    base_linvel: np.ndarray
-    base_angvel: np.ndarray  # world frame
-    accel: np.ndarray  # specific force, IMU frame: the mean of the last ACCEL_WINDOW_SAMPLES samples
-    com: np.ndarray
-    com_vel: np.ndarray
+    base_pos: Vec3
+    base_quat: Quat  # (w, x, y, z)
+    base_linvel: Vec3
+    base_angvel: Vec3  # world frame
+    accel: Vec3  # specific force, IMU frame: the mean of the last ACCEL_WINDOW_SAMPLES samples
+    com: Vec3
+    com_vel: Vec3
     foot_force: list[float]  # normal force [left, right], N
-    foot_pos: list[np.ndarray]  # sole centres
+    foot_pos: list[Vec3]  # sole centres
     foot_yaw: list[float]
-    foot_cop: list[np.ndarray | None]  # (x, y) of each sole's centre of pressure
-    zmp: np.ndarray | None  # (x, y) of the whole robot's
+    foot_cop: list[tuple[float, float] | None]  # (x, y) of each sole's centre of pressure
+    zmp: tuple[float, float] | None  # (x, y) of the whole robot's
     contact: list[bool]
 
 
-def _weighted_mean(weights: list[float], points: list[Sequence[float] | None]) -> np.ndarray | None:
+def _weighted_mean(weights: list[float], points: list[Sequence[float] | None]) -> tuple[float, float] | None:
     """``sum(w p) / sum(w)`` over the points that are not None (the ZMP of the loaded soles'
     centres of pressure), in floats."""
     zx = zy = total = 0.0
@@ -73,7 +74,7 @@ def _weighted_mean(weights: list[float], points: list[Sequence[float] | None]) -
     for w, p in zip(weights, points, strict=True):
         if p is not None:
             zx, zy, total, loaded = zx + w * p[0], zy + w * p[1], total + w, True
-    return np.array((zx / total, zy / total)) if loaded else None
+    return (zx / total, zy / total) if loaded else None
 
 
 class StateEstimator:
@@ -111,14 +112,14 @@ class StateEstimator:
         self._recent_accel.extend(r.accel)
         return self._estimate(r, rot, normal, cops, feet_rot, contact, rel_pos)
 
-    def _mean_accel(self) -> np.ndarray:
+    def _mean_accel(self) -> Vec3:
         """The mean specific force of the latest ``ACCEL_WINDOW_SAMPLES`` IMU samples (IMU frame)."""
         window = self._recent_accel
         n = len(window)
         sx = sy = sz = 0.0
         for x, y, z in window:
             sx, sy, sz = sx + x, sy + y, sz + z
-        return np.array((sx / n, sy / n, sz / n))
+        return (sx / n, sy / n, sz / n)
 
     def _feet(self, r: SensorReadings, rot: Mat3):
         forces, cops, feet_rot = [], [], []
@@ -155,17 +156,17 @@ class StateEstimator:
         com_vel = add(vel, mat_vec(rot, add(cross(att.omega_xyz, kin.com), kin.com_vel)))
         foot_pos, foot_cop = [], []
         for i, leg in enumerate(robot.LEGS):
-            foot_pos.append(np.array(add(pos, rel_pos[i])))  # rel_pos[i] is rot @ k.sole
+            foot_pos.append(add(pos, rel_pos[i]))  # rel_pos[i] is rot @ k.sole
             cop = cops[i]
             if cop is None:
                 foot_cop.append(None)
             else:
                 cx, cy, _ = add(add(pos, mat_vec(rot, kin.legs[leg].ankle)), mat_vec(feet_rot[i], cop))
-                foot_cop.append(np.array((cx, cy)))
+                foot_cop.append((cx, cy))
         zmp = _weighted_mean(normal, foot_cop)
         return Estimate(
-            t=r.t, q=r.q, base_pos=np.array(pos), base_quat=att.quat, base_linvel=np.array(vel),
-            base_angvel=np.array(mat_vec(rot, att.omega_xyz)), accel=self._mean_accel(), com=np.array(com),
-            com_vel=np.array(com_vel), foot_force=normal, foot_pos=foot_pos,
+            t=r.t, q=r.q, base_pos=tuple(pos), base_quat=att.quat_wxyz, base_linvel=tuple(vel),
+            base_angvel=mat_vec(rot, att.omega_xyz), accel=self._mean_accel(), com=com,
+            com_vel=com_vel, foot_force=normal, foot_pos=foot_pos,
             foot_yaw=[math.atan2(fr[3], fr[0]) for fr in feet_rot], foot_cop=foot_cop, zmp=zmp, contact=contact,
         )
