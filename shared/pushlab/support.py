@@ -28,9 +28,11 @@ def sole_corners(center: Sequence[float], yaw: float, half_length: float, half_w
     """The four ground corners of a sole rectangle, counter-clockwise."""
     c, s = math.cos(yaw), math.sin(yaw)
     cx, cy = float(center[0]), float(center[1])
-    hl, hw = half_length, half_width
-    local = ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
-    return [(cx + c * x - s * y, cy + s * x + c * y) for x, y in local]
+    # (cx + c x - s y, cy + s x + c y) at (x, y) = (hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw), written
+    # out (a + (-b) is a - b exactly)
+    chl, shl, chw, shw = c * half_length, s * half_length, c * half_width, s * half_width
+    return [(cx + chl - shw, cy + shl + chw), (cx - chl - shw, cy - shl + chw),
+            (cx - chl + shw, cy - shl - chw), (cx + chl + shw, cy + shl - chw)]
 
 
 def convex_polygon(points: Sequence[Point]) -> list[Point]:
@@ -44,14 +46,17 @@ def convex_polygon(points: Sequence[Point]) -> list[Point]:
 def _chain(pts: list[Point]) -> list[Point]:
     """One half of the monotone chain: drop each point that does not turn left (o->a x o->p inlined)."""
     out: list[Point] = []
+    n = 0
     for p in pts:
         px, py = p
-        while len(out) >= 2:
-            (ox, oy), (ax, ay) = out[-2], out[-1]
+        while n >= 2:
+            (ox, oy), (ax, ay) = out[n - 2], out[n - 1]
             if not ((ax - ox) * (py - oy) - (ay - oy) * (px - ox) <= 0.0):  # a left turn (NaN keeps the point)
                 break
             out.pop()
+            n -= 1
         out.append(p)
+        n += 1
     return out
 
 

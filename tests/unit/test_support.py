@@ -1,6 +1,7 @@
 """Support polygons, margins and the Fig. 1 regions."""
 
 import math
+import random
 
 import pytest
 
@@ -48,3 +49,16 @@ def test_regions_are_the_vocabulary_members_in_fig1_order():
     region = classify_region((0.0, 0.09), [left], safe_single)
     assert isinstance(region, Region) and region is Region.SINGLE_SUPPORT_SAFE
     assert list(Region) == ["single_support_safe", "double_support_safe", "cog_path", "outside"]  # label tie order
+
+
+def test_sole_corners_are_the_rotated_local_corners_bit_for_bit():
+    """The corners written out term by term equal ``c + R (x, y)`` over the local corners, as
+    the loop over them computed it (``a + (-b)`` is ``a - b`` exactly)."""
+    rng = random.Random(7)
+    for _ in range(2000):
+        center = (rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0))
+        yaw, hl, hw = rng.uniform(-math.pi, math.pi), rng.uniform(0.01, 0.2), rng.uniform(0.01, 0.1)
+        c, s = math.cos(yaw), math.sin(yaw)
+        local = ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
+        reference = [(center[0] + c * x - s * y, center[1] + s * x + c * y) for x, y in local]
+        assert sole_corners(center, yaw, hl, hw) == reference
