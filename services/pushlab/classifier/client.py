@@ -26,6 +26,19 @@ def query(session, task: str, body: dict[str, Any], timeout: float = 1.0) -> dic
     for r in replies:
         if r.ok is not None:
             return json.loads(r.ok.payload.to_bytes())
-        err = json.loads(r.err.payload.to_bytes())
-        raise ClassifierError(int(err.get("status", 500)), str(err.get("detail")))
+        raise _error_of(r.err.payload.to_bytes(), task)
     raise ClassifierError(504, f"no classifier answered on {classifier_key(task)}")
+
+
+def _error_of(raw: bytes, task: str) -> ClassifierError:
+    """The service's error reply (JSON ``{status, detail}``), or Zenoh's own (plain text, e.g.
+    ``Timeout`` when the query's time ran out before the service answered)."""
+    try:
+        err = json.loads(raw)
+    except ValueError:
+        err = None
+    if isinstance(err, dict):
+        return ClassifierError(int(err.get("status", 500)), str(err.get("detail")))
+    text = raw[:200].decode("utf-8", "replace")
+    status = 504 if "timeout" in text.lower() else 502
+    return ClassifierError(status, f"{text or 'an empty error'} (no answer from {classifier_key(task)})")

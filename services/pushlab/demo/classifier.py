@@ -17,7 +17,7 @@ from typing import Any
 
 TASK = "push"
 PUSHLAB = [sys.executable, "-m", "pushlab.cli"]
-QUERY_TIMEOUT_S = 10.0
+QUERY_TIMEOUT_S = 30.0
 
 
 @dataclass
