@@ -5,7 +5,7 @@ Run: ``python -m tests.bench.bench_sweep``. A trial is what ``pushlab map`` and 
 boundary`` run per push: a copy of the probe's walk taken just before the push
 (``WalkFork``), an exact impulse, stopped once the robot walks ``STOP_STEPS`` footsteps after it
 (``boundary.trial``). The same trials run one after another in this process (the single-core
-rate, its CPU per trial) and then in a pool of ``os.cpu_count()`` spawned workers, each a probe
+rate, its CPU per trial) and then in a pool of ``every_core()`` spawned workers, each a probe
 at a time as the map hands them out (the walk forked once per probe and worker). ``scaling`` is
 the pool's rate over the single-core rate, measured in this run. No timing is asserted anywhere.
 """
@@ -13,16 +13,14 @@ the pool's rate over the single-core rate, measured in this run. No timing is as
 from __future__ import annotations
 
 import json
-import os
-import platform
 import time
 from concurrent.futures import ProcessPoolExecutor
 from datetime import UTC, datetime
 from multiprocessing import get_context
 
-import mujoco
-
 from pushlab.analysis.boundary import Probe, trial
+from pushlab.config import every_core
+from tests.bench.machine import machine
 
 #: Probes (direction, push time) across the gait cycle, each tried at a few impulses near its edge.
 PROBES = tuple(Probe("normal", "ankle+hip+step", t, angle) for angle in (0.0, 90.0, 180.0, -90.0) for t in (2.0, 2.6))
@@ -49,7 +47,7 @@ def run() -> dict:
     serial_s = time.perf_counter() - t0
     n = sum(k for k, _ in serial)
     cpu_per_trial = sum(c for _, c in serial) / n
-    workers = os.cpu_count() or 1
+    workers = every_core()
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
         list(pool.map(_warm, range(workers)))  # every worker started and its imports done, not timed
         t0 = time.perf_counter()
@@ -69,8 +67,7 @@ def main() -> dict:
     out = {
         "bench": "sweep",
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
-                    "mujoco": mujoco.__version__, "loadavg_1m": round(os.getloadavg()[0], 2)},
+        "machine": machine(),
         **run(),
     }
     print(json.dumps(out))

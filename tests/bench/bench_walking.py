@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import time
 from datetime import UTC, datetime
 
@@ -30,6 +29,7 @@ import mujoco
 import numpy as np
 
 from pushlab.episode.runner import Episode, EpisodeConfig
+from tests.bench.machine import machine
 
 CFG = dict(gait="normal", steps=30)
 ROUNDS = int(os.environ.get("BENCH_ROUNDS", "3"))
@@ -159,8 +159,7 @@ def main() -> dict:
     out = {
         "bench": "walking",
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
-                    "mujoco": mujoco.__version__, "loadavg_1m": round(os.getloadavg()[0], 2)},
+        "machine": machine(),
         "episode": {**CFG, "sensors": "realistic"},
         **run(),
     }
