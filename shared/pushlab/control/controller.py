@@ -319,8 +319,11 @@ class WalkingController:
         if self.timing.running(i):
             return  # this swing already is one
         self._anchor_feet(state)
+        com = np.asarray(state.com[:2], dtype=float)
+        trunk = (com, com + np.asarray(state.com_vel[:2], dtype=float) / self.omega)
         transfer, swing_phase, self.timing.step = start_capture(self.plan, i, t, self.feet, self.gait, xi_err,
-                                                                self.omega, state.foot_force, self.geo.mass * GRAVITY)
+                                                                self.omega, state.foot_force, self.geo.mass * GRAVITY,
+                                                                trunk)
         blend = blends(self.plan, i, swing_phase, self.timing.step)
         self._replan(swing_phase, state, transfer, blend=blend)
         self._soft_ankle_until = swing_phase.t1

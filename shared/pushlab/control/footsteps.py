@@ -33,6 +33,7 @@ class Phase:
     recovery: bool = False  # a step inserted by the step strategy
     swing_z0: float = 0.0  # height of the swing sole when the phase starts (a re-planned swing)
     lift: float | None = None  # swing apex, m (None: the gait's, or a capture step's)
+    path: str = "straight"  # SwingPath: how the swing sole goes around the stance leg
 
     @property
     def duration(self) -> float:
@@ -154,6 +155,10 @@ def append_steps(
     return t
 
 
+#: Feet closer than this across the walk (or crossed) are uncrossed by an ACROSS_FIRST swing, m.
+CROSSED_GAP_M = 0.12
+
+
 def append_pause_and_walk(
     phases: list[Phase], gait: Gait, speed: float, t: float, feet: dict[str, np.ndarray], steps: int, pause_s: float
 ) -> float:
@@ -167,8 +172,10 @@ def append_pause_and_walk(
     if steps > 0:
         side = 1.0 if rear == "left" else -1.0
         target = np.array([feet[front][0], feet[front][1] + side * gait.step_width])
+        crossed = side * float(feet[rear][1] - feet[front][1]) < CROSSED_GAP_M
         phases.append(Phase("single", t, t + t_ss, feet[front].copy(), feet[front].copy(), stance=front,
-                            swing_from=feet[rear].copy(), swing_to=target.copy()))
+                            swing_from=feet[rear].copy(), swing_to=target.copy(),
+                            path=SwingPath.ACROSS_FIRST if crossed else SwingPath.STRAIGHT))
         t += t_ss
         feet[rear] = target
         steps -= 1
@@ -182,6 +189,23 @@ def append_pause_and_walk(
     first_swing = "right"
     phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[other(first_swing)].copy()))
     return append_steps(phases, gait, speed, t + FIRST_SHIFT_S, feet, first_swing, steps)
+
+
+class SwingPath:
+    """How a swing sole moves between its footholds (x along the walk, y across it):
+    ``STRAIGHT`` both axes together; ``FORWARD_FIRST`` along the walk first, then across (a
+    cross-over in front of the stance leg: the sole is past the stance sole before it crosses
+    its line); ``ACROSS_FIRST`` across first, then along (the step that uncrosses the legs)."""
+
+    STRAIGHT = "straight"
+    FORWARD_FIRST = "forward_first"
+    ACROSS_FIRST = "across_first"
+
+
+#: Of a FORWARD_FIRST / ACROSS_FIRST swing: the leading axis arrives at this fraction of the swing,
+#: the other starts at this one (min-jerk profiles over what is left).
+LEAD_UNTIL = 0.7
+LAG_FROM = 0.45
 
 
 def swing_profile(s: float) -> tuple[float, float]:
@@ -198,6 +222,14 @@ def swing_sole(ph: Phase, t: float, lift: float) -> tuple[float, np.ndarray]:
     ``lift`` is the swing apex above the floor; the sole starts at ``ph.swing_z0`` (a re-planned
     swing starts in the air) and lands on the floor.
     """
-    hor, height = swing_profile((t - ph.t0) / ph.duration)
-    pos = ph.swing_from + (ph.swing_to - ph.swing_from) * hor
+    s = (t - ph.t0) / ph.duration
+    hor, height = swing_profile(s)
+    d = ph.swing_to - ph.swing_from
+    if ph.path == SwingPath.STRAIGHT:
+        pos = ph.swing_from + d * hor
+    else:
+        lead, _ = swing_profile(s / LEAD_UNTIL)
+        lag, _ = swing_profile((s - LAG_FROM) / (1.0 - LAG_FROM))
+        fx, fy = (lead, lag) if ph.path == SwingPath.FORWARD_FIRST else (lag, lead)
+        pos = (ph.swing_from[0] + d[0] * fx, ph.swing_from[1] + d[1] * fy)
     return hor, np.array([pos[0], pos[1], (1.0 - hor) * ph.swing_z0 + lift * height])

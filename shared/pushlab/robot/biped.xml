@@ -11,7 +11,9 @@
   servo drive does with position and velocity set points), so the set point never steps.
   Collision classes: contype/conaffinity 1 = floor and soles; 2 = the pushing ball and what it can hit
   (the trunk's bumper around the torso, the pelvis, the head; the torso box carries mass but collides
-  with nothing).
+  with nothing); 4 = the legs against each other (thighs and shanks, and the soles, whose
+  conaffinity is 1 + 4: a cross-over step cannot pass one leg through the other; MuJoCo never
+  collides a body with its parent, and a shank's own sole is excluded below).
 -->
 <mujoco model="pushlab_biped">
   <compiler angle="degree" autolimits="true"/>
@@ -22,7 +24,10 @@
     <geom contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1"/>
     <intvelocity kp="400" kv="10"/>
     <default class="sole">
-      <geom contype="1" conaffinity="1" friction="1.0 0.02 0.001" solref="0.015 1" solimp="0.9 0.95 0.001" rgba="0.2 0.2 0.25 1"/>
+      <geom contype="1" conaffinity="5" friction="1.0 0.02 0.001" solref="0.015 1" solimp="0.9 0.95 0.001" rgba="0.2 0.2 0.25 1"/>
+    </default>
+    <default class="limb">
+      <geom contype="4" conaffinity="4"/>
     </default>
     <default class="hittable">
       <geom contype="2" conaffinity="2"/>
@@ -58,10 +63,10 @@
           <inertial pos="0 0 0" mass="0.3" diaginertia="0.0004 0.0004 0.0004"/>
           <body name="left_thigh">
             <joint name="left_hip_pitch" axis="0 1 0" range="-110 35" actuatorfrcrange="-120 120"/>
-            <geom name="left_thigh" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.045" mass="2.0"/>
+            <geom name="left_thigh" class="limb" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.045" mass="2.0"/>
             <body name="left_shank" pos="0 0 -0.30">
               <joint name="left_knee" axis="0 1 0" range="0 140" actuatorfrcrange="-150 150"/>
-              <geom name="left_shank" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.04" mass="1.2"/>
+              <geom name="left_shank" class="limb" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.04" mass="1.2"/>
               <body name="left_ankle_link" pos="0 0 -0.30">
                 <joint name="left_ankle_pitch" axis="0 1 0" range="-55 45" actuatorfrcrange="-80 80"/>
                 <inertial pos="0 0 0" mass="0.1" diaginertia="0.0001 0.0001 0.0001"/>
@@ -85,10 +90,10 @@
           <inertial pos="0 0 0" mass="0.3" diaginertia="0.0004 0.0004 0.0004"/>
           <body name="right_thigh">
             <joint name="right_hip_pitch" axis="0 1 0" range="-110 35" actuatorfrcrange="-120 120"/>
-            <geom name="right_thigh" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.045" mass="2.0"/>
+            <geom name="right_thigh" class="limb" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.045" mass="2.0"/>
             <body name="right_shank" pos="0 0 -0.30">
               <joint name="right_knee" axis="0 1 0" range="0 140" actuatorfrcrange="-150 150"/>
-              <geom name="right_shank" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.04" mass="1.2"/>
+              <geom name="right_shank" class="limb" type="capsule" fromto="0 0 0 0 0 -0.30" size="0.04" mass="1.2"/>
               <body name="right_ankle_link" pos="0 0 -0.30">
                 <joint name="right_ankle_pitch" axis="0 1 0" range="-55 45" actuatorfrcrange="-80 80"/>
                 <inertial pos="0 0 0" mass="0.1" diaginertia="0.0001 0.0001 0.0001"/>
@@ -112,6 +117,12 @@
       <geom name="ball" class="hittable" type="sphere" size="0.06" mass="2.0" solref="0.003 0.6" rgba="0.9 0.3 0.2 1"/>
     </body>
   </worldbody>
+
+  <contact>
+    <!-- a shank reaches down to its own ankle, just above its sole: not a collision -->
+    <exclude body1="left_shank" body2="left_foot"/>
+    <exclude body1="right_shank" body2="right_foot"/>
+  </contact>
 
   <actuator>
     <intvelocity name="left_hip_yaw_servo" joint="left_hip_yaw" actrange="-3.2 3.2"/>

@@ -10,17 +10,38 @@ import pytest
 
 from pushlab import robot
 from pushlab.config import GAITS, GRAVITY
-from pushlab.control.footsteps import plan_walk, swing_sole
+from pushlab.control.clearance import leg_clearance
+from pushlab.control.footsteps import Phase, SwingPath, append_pause_and_walk, plan_walk, swing_sole
 from pushlab.control.heading import HeadingControl
 from pushlab.control.pattern import WalkPattern
 from pushlab.control.posture import HIP_YAW, LEG_SLICE, LegIK, PostureModel, left_share, stand_pose
 from pushlab.control.recovery.capturability import MAX_STEP_LENGTH_M
-from pushlab.control.recovery.step import blends, capture_swing, replan, retime_swing, start_capture, touchdown_swing
-from pushlab.control.tuning import MAX_RECOVERY_SWING_S, PAUSE_AFTER_STEP_S, RECOVERY_DS_S, TRANSFER_S
+from pushlab.control.recovery.step import (
+    blends,
+    capture_step_target,
+    capture_swing,
+    clear_cross_over,
+    replan,
+    retime_swing,
+    start_capture,
+    touchdown_swing,
+)
+from pushlab.control.tuning import (
+    CROSS_FORWARD_M,
+    CROSS_MAX_M,
+    LEG_CLEARANCE_M,
+    MAX_RECOVERY_SWING_S,
+    MIN_LATERAL_GAP_M,
+    PAUSE_AFTER_STEP_S,
+    RECOVERY_DS_S,
+    TRANSFER_S,
+)
 from pushlab.vocabulary import Support
 
 GAIT = GAITS["normal"]
 DT = 0.005
+#: The trunk (COM now, capture point) a capture step is planned with: above the feet's midpoint.
+TRUNK = (np.zeros(2), np.zeros(2))
 
 
 def feet0() -> dict[str, np.ndarray]:
@@ -108,8 +129,8 @@ def test_a_capture_step_from_double_support_lifts_the_next_leg_toward_the_grown_
     nxt, feet, omega = plan.phases[i + 1], feet0(), math.sqrt(GRAVITY / 0.667)
     t = plan.phases[i].t0 + 0.1
     unloaded = {"left": 0.9, "right": 0.1}
-    (small,), nominal = capture_swing(plan, i, t, feet, GAIT, np.array([0.01, 0.0]), omega, unloaded)
-    (big,), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.5, 0.0]), omega, unloaded)
+    (small,), nominal = capture_swing(plan, i, t, feet, GAIT, np.array([0.01, 0.0]), omega, unloaded, TRUNK)
+    (big,), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.5, 0.0]), omega, unloaded, TRUNK)
     assert small.recovery and small.stance == nxt.stance and small.t0 == t
     assert np.array_equal(nominal, nxt.swing_to)
     assert small.swing_to[0] - nxt.swing_to[0] == pytest.approx(0.01 * math.exp(omega * small.duration))
@@ -124,7 +145,7 @@ def test_a_sideways_push_toward_the_loading_sole_steps_that_sole_out_after_a_wei
     toward = 1.0 if nxt.stance == "left" else -1.0
     t = plan.phases[i].t0 + 0.1
     loads = {"left": 0.5, "right": 0.5}
-    (transfer, swing), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.0, 0.05 * toward]), 3.8, loads)
+    (transfer, swing), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.0, 0.05 * toward]), 3.8, loads, TRUNK)
     assert swing.stance != nxt.stance  # the loading sole steps, outward
     assert toward * (swing.swing_to[1] - feet[nxt.stance][1]) > 0.0
     assert transfer.kind == "double" and transfer.duration == pytest.approx(TRANSFER_S)
@@ -151,10 +172,10 @@ def test_late_in_a_swing_a_forward_push_retimes_it_and_a_backward_one_redirects_
     ph, feet, omega, weight = plan.phases[i], feet0(), math.sqrt(GRAVITY / 0.667), 300.0
     t = ph.t0 + 0.7 * ph.duration
     forces = [300.0, 0.0] if ph.stance == "left" else [0.0, 300.0]
-    _, fwd, adjusted = start_capture(plan, i, t, feet, GAIT, np.array([0.05, 0.0]), omega, forces, weight)
+    _, fwd, adjusted = start_capture(plan, i, t, feet, GAIT, np.array([0.05, 0.0]), omega, forces, weight, TRUNK)
     assert adjusted is not None and adjusted.index == i and fwd.t1 == pytest.approx(ph.t1)  # solved every tick
     assert blends(plan, i, fwd, adjusted)
-    _, back, none = start_capture(plan, i, t, feet, GAIT, np.array([-0.05, 0.0]), omega, forces, weight)
+    _, back, none = start_capture(plan, i, t, feet, GAIT, np.array([-0.05, 0.0]), omega, forces, weight, TRUNK)
     assert none is None and back.t0 == pytest.approx(t) and back.swing_to[0] < ph.swing_to[0]  # redirected
     assert not blends(plan, i, back, none)
 
@@ -165,8 +186,8 @@ def test_only_an_outward_step_from_double_support_blends_the_trunk_target():
     nxt, feet = plan.phases[i + 1], feet0()
     toward = 1.0 if nxt.stance == "left" else -1.0
     t, loads = plan.phases[i].t0 + 0.1, {"left": 0.5, "right": 0.5}
-    (*_, out), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.0, 0.05 * toward]), 3.8, loads)
-    (*_, ahead), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.05, 0.0]), 3.8, loads)
+    (*_, out), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.0, 0.05 * toward]), 3.8, loads, TRUNK)
+    (*_, ahead), _ = capture_swing(plan, i, t, feet, GAIT, np.array([0.05, 0.0]), 3.8, loads, TRUNK)
     assert out.stance != nxt.stance and blends(plan, i, out, None)
     assert ahead.stance == nxt.stance and not blends(plan, i, ahead, None)
 
@@ -175,7 +196,7 @@ def test_the_walk_is_replanned_after_a_capture_step_with_its_double_support_and_
     plan = plan_walk(GAIT, 6, 0.25)
     i = next(k for k, p in enumerate(plan.phases) if p.kind == "single") - 1
     (swing,), _ = capture_swing(plan, i, plan.phases[i].t0 + 0.1, feet0(), GAIT, np.array([0.05, 0.0]), 3.8,
-                                {"left": 0.9, "right": 0.1})
+                                {"left": 0.9, "right": 0.1}, TRUNK)
     new = replan(plan, i, swing, GAIT, 0.25, steps_left=3)
     assert new.phases[:i] == plan.phases[:i] and new.phases[i] is swing
     ds = new.phases[i + 1]
@@ -221,3 +242,50 @@ def test_the_controller_walks_its_plan_and_reports_the_supervisors_strategy():
     assert first == ["walking", "detected", "recovering", "walking"]
     assert "step" in strategies and strategies[-1] == "walk"
     assert ep.controller.recovery_steps >= 1
+
+
+def test_a_foothold_wanted_well_inside_the_gap_is_a_step_in_front_of_the_stance_sole_crossing_within_limits():
+    stance = np.array([0.4, 0.09])
+    beside = capture_step_target(np.array([0.55, -0.03]), stance, "right")  # 1 cm inside the gap: kept at it
+    assert stance[1] - beside[1] == pytest.approx(MIN_LATERAL_GAP_M) and beside[0] == pytest.approx(0.55)
+    cross = capture_step_target(np.array([0.5, 0.12]), stance, "right")  # wanted 3 cm past the stance sole
+    assert cross[1] == pytest.approx(0.12) and cross[0] - stance[0] == pytest.approx(CROSS_FORWARD_M)
+    far = capture_step_target(np.array([0.5, 0.5]), stance, "right")
+    assert far[1] - stance[1] == pytest.approx(CROSS_MAX_M)
+    mirrored = capture_step_target(np.array([0.5, -0.12]), np.array([0.4, -0.09]), "left")
+    assert mirrored[1] == pytest.approx(-0.12) and mirrored[0] == pytest.approx(0.4 + CROSS_FORWARD_M)
+
+
+def test_a_cross_over_swing_goes_forward_past_the_stance_sole_before_it_crosses_its_line():
+    stance = np.array([0.4, 0.09])
+    ph = Phase("single", 0.0, 0.3, stance, stance, stance="left", swing_from=np.array([0.2, -0.09]),
+               swing_to=np.array([0.66, 0.12]), recovery=True, path=SwingPath.FORWARD_FIRST)
+    half_sole = robot.geometry().sole_half_length
+    for s in np.linspace(0.0, 1.0, 61):
+        _, sole = swing_sole(ph, s * ph.duration, 0.04)
+        if sole[1] > stance[1] - MIN_LATERAL_GAP_M + 1e-6:  # inside the stance sole's lateral band
+            assert sole[0] - stance[0] >= 2 * half_sole - 0.02
+    _, end = swing_sole(ph, ph.t1, 0.04)
+    assert np.allclose(end[:2], ph.swing_to) and end[2] == pytest.approx(0.0)
+
+
+def test_the_step_after_a_cross_over_uncrosses_the_legs_sideways_first():
+    feet = {"left": np.array([0.4, 0.09]), "right": np.array([0.66, 0.12])}
+    phases = [Phase("double", 0.0, 0.45, feet["left"], feet["right"])]
+    append_pause_and_walk(phases, GAIT, 0.25, 0.45, feet, 3, PAUSE_AFTER_STEP_S)
+    closing = next(p for p in phases if p.kind == "single")
+    assert closing.stance == "right" and closing.path == SwingPath.ACROSS_FIRST
+    assert closing.swing_to[1] - 0.12 == pytest.approx(GAIT.step_width)
+
+
+def test_a_cross_over_that_would_bring_the_legs_together_is_moved_back_until_they_clear():
+    stance = np.array([0.4, 0.09])
+    deep = Phase("single", 0.0, 0.3, stance, stance, stance="left", swing_from=np.array([0.2, -0.09]),
+                 swing_to=np.array([0.62, 0.2]), recovery=True, path=SwingPath.FORWARD_FIRST)
+    trunk = (np.array([0.4, 0.05]), np.array([0.48, 0.14]))
+    checker = leg_clearance()
+    assert checker.swing(deep, 0.04, GAIT.hip_height, *trunk) < LEG_CLEARANCE_M  # thighs meet
+    cleared = clear_cross_over(deep, GAIT, trunk)
+    assert cleared.swing_to[1] < 0.2
+    if cleared.path == SwingPath.FORWARD_FIRST:
+        assert checker.swing(cleared, 0.04, GAIT.hip_height, *trunk) >= LEG_CLEARANCE_M

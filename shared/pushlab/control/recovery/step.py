@@ -21,7 +21,17 @@ import numpy as np
 
 from pushlab import robot
 from pushlab.config import Gait
-from pushlab.control.footsteps import FootstepPlan, Phase, append_pause_and_walk, other, swing_profile, swing_sole
+from pushlab.control.clearance import leg_clearance
+from pushlab.control.footsteps import (
+    CROSSED_GAP_M,
+    FootstepPlan,
+    Phase,
+    SwingPath,
+    append_pause_and_walk,
+    other,
+    swing_profile,
+    swing_sole,
+)
 from pushlab.control.pattern import WalkPattern
 from pushlab.control.recovery.capturability import MAX_STEP_LATERAL_M, MAX_STEP_LENGTH_M, MIN_STEP_TIME_S
 from pushlab.control.recovery.timing import DcmTracker, StepRegion, StepSolution, reference_dcm, solve_step
@@ -31,8 +41,13 @@ from pushlab.control.tuning import (
     ADJUST_FREEZE_S,
     ADJUST_FROM,
     ADJUST_MIN_FORWARD,
+    CLEARANCE_STEP_M,
     COM_ADAPT_S,
+    CROSS_FORWARD_M,
+    CROSS_MAX_M,
+    CROSS_TRIGGER_M,
     DCM_FILTER_S,
+    LEG_CLEARANCE_M,
     MAX_RECOVERY_SWING_S,
     MAX_SWING_SPEED_MPS,
     MIN_LATERAL_GAP_M,
@@ -58,11 +73,44 @@ def swing_lift(ph: Phase, gait: Gait) -> float:
 
 
 def capture_step_target(desired: np.ndarray, stance: np.ndarray, swing_leg: str) -> np.ndarray:
-    """The desired foothold limited to the leg's reach, never crossing over the stance sole."""
+    """The desired foothold limited to the leg's reach. One wanted more than ``CROSS_TRIGGER_M``
+    inside ``MIN_LATERAL_GAP_M`` (a push toward the stance side) becomes a step in front of the
+    stance sole, at least ``CROSS_FORWARD_M`` ahead of it (the soles and shanks clear), up to a
+    cross-over ``CROSS_MAX_M`` past its centre; otherwise the swing sole keeps the gap to its own
+    side."""
     side = 1.0 if swing_leg == "left" else -1.0
     dx = min(MAX_STEP_LENGTH_M, max(-BACK_REACH * MAX_STEP_LENGTH_M, float(desired[0] - stance[0])))
-    lateral = min(MAX_STEP_LATERAL_M, max(MIN_LATERAL_GAP_M, side * float(desired[1] - stance[1])))
+    want = side * float(desired[1] - stance[1])
+    if want < MIN_LATERAL_GAP_M - CROSS_TRIGGER_M:
+        return np.array([stance[0] + max(dx, CROSS_FORWARD_M), stance[1] + side * max(want, -CROSS_MAX_M)])
+    lateral = min(MAX_STEP_LATERAL_M, max(MIN_LATERAL_GAP_M, want))
     return np.array([stance[0] + dx, stance[1] + side * lateral])
+
+
+def clear_cross_over(ph: Phase, gait: Gait, trunk: tuple[np.ndarray, np.ndarray]) -> Phase:
+    """A cross-over swing ``ph`` moved back toward its own side, ``CLEARANCE_STEP_M`` at a time,
+    until the legs keep ``LEG_CLEARANCE_M`` apart along it (``control.clearance``) with the
+    trunk going from ``trunk[0]`` (the COM now) to ``trunk[1]`` (the capture point); any other
+    swing as it is."""
+    if ph.path != SwingPath.FORWARD_FIRST:
+        return ph
+    checker = leg_clearance()
+    side = 1.0 if other(ph.stance) == "left" else -1.0
+    stance_y = float(ph.zmp_from[1])
+    while checker.swing(ph, swing_lift(ph, gait), gait.hip_height, *trunk) < LEG_CLEARANCE_M:
+        lateral = side * (float(ph.swing_to[1]) - stance_y) + CLEARANCE_STEP_M
+        ph.swing_to = np.array([ph.swing_to[0], stance_y + side * lateral])
+        if lateral >= CROSSED_GAP_M:
+            ph.path = SwingPath.STRAIGHT
+            break
+    return ph
+
+
+def swing_path(target: np.ndarray, stance: np.ndarray, swing_leg: str) -> str:
+    """``FORWARD_FIRST`` for a foothold inside the stance sole's lateral band (a cross-over)."""
+    side = 1.0 if swing_leg == "left" else -1.0
+    crossing = side * float(target[1] - stance[1]) < CROSSED_GAP_M
+    return SwingPath.FORWARD_FIRST if crossing else SwingPath.STRAIGHT
 
 
 @dataclass
@@ -125,7 +173,8 @@ def retime_swing(ph: Phase, t: float, t1: float, target: np.ndarray, lift: float
 
 
 def capture_swing(plan: FootstepPlan, i: int, t: float, feet: dict[str, np.ndarray], gait: Gait,
-                  xi_err: np.ndarray, omega: float, loads: dict[str, float]) -> tuple[list[Phase], np.ndarray]:
+                  xi_err: np.ndarray, omega: float, loads: dict[str, float],
+                  trunk: tuple[np.ndarray, np.ndarray]) -> tuple[list[Phase], np.ndarray]:
     """(The phases of a capture step from tick time ``t`` in double-support phase ``i``, its
     nominal foothold): the leg of the next planned step lifts, unless the push is mostly sideways
     toward the other sole: then that sole steps out (no waiting a whole stance for it), after a
@@ -154,8 +203,10 @@ def capture_swing(plan: FootstepPlan, i: int, t: float, feet: dict[str, np.ndarr
         t += TRANSFER_S
     duration = MAX_RECOVERY_SWING_S
     target = capture_step_target(nominal + xi_err * math.exp(omega * duration), stance_xy, swing)
-    phases.append(Phase("single", t, t + duration, stance_xy.copy(), stance_xy.copy(), stance=stance,
-                        swing_from=feet[swing][:2].copy(), swing_to=target.copy(), recovery=True))
+    phases.append(clear_cross_over(Phase(
+        "single", t, t + duration, stance_xy.copy(), stance_xy.copy(), stance=stance,
+        swing_from=feet[swing][:2].copy(), swing_to=target.copy(), recovery=True,
+        path=swing_path(target, stance_xy, swing)), gait, trunk))
     return phases, np.asarray(nominal, dtype=float).copy()
 
 
@@ -167,10 +218,11 @@ def _forward(ph: Phase, xi_err: np.ndarray) -> bool:
 
 
 def start_capture(plan: FootstepPlan, i: int, t: float, feet: dict[str, np.ndarray], gait: Gait,
-                  xi_err: np.ndarray, omega: float, foot_force: list[float], weight: float
-                  ) -> tuple[list[Phase], Phase, AdjustedStep | None]:
+                  xi_err: np.ndarray, omega: float, foot_force: list[float], weight: float,
+                  trunk: tuple[np.ndarray, np.ndarray]) -> tuple[list[Phase], Phase, AdjustedStep | None]:
     """(weight transfer, capture swing, the step whose touchdown is solved every tick) from phase
-    ``i``; ``foot_force`` the soles' normal forces [left, right], N.
+    ``i``; ``foot_force`` the soles' normal forces [left, right], N; ``trunk`` the estimated COM
+    and capture point (x y), for a cross-over's clearance.
 
     In single support the running swing becomes the capture step, re-timed and re-aimed every tick
     from the DCM. In double support a leg lifts now toward its grown-error target and keeps it:
@@ -186,15 +238,17 @@ def start_capture(plan: FootstepPlan, i: int, t: float, feet: dict[str, np.ndarr
         _, sole = swing_sole(ph, t, swing_lift(ph, gait))
         stance_xy = feet[ph.stance][:2].copy()
         target = capture_step_target(ph.swing_to + xi_err * math.exp(omega * duration), stance_xy, other(ph.stance))
-        return [], Phase("single", t, t + duration, stance_xy.copy(), stance_xy.copy(), stance=ph.stance,
-                         swing_from=sole[:2].copy(), swing_to=target, recovery=True, swing_z0=float(sole[2])), None
+        return [], clear_cross_over(Phase(
+            "single", t, t + duration, stance_xy.copy(), stance_xy.copy(), stance=ph.stance,
+            swing_from=sole[:2].copy(), swing_to=target, recovery=True, swing_z0=float(sole[2]),
+            path=swing_path(target, stance_xy, other(ph.stance))), gait, trunk), None
     if ph.kind == "single":
         swing = retime_swing(ph, t, ph.t1, ph.swing_to, swing_lift(ph, gait))
         stance_xy = feet[ph.stance][:2]
         swing.zmp_from, swing.zmp_to = stance_xy.copy(), stance_xy.copy()
         return [], swing, AdjustedStep(i, ph.t0, ph.t1, ph.swing_to.copy())
     loads = {leg: float(f) / weight for leg, f in zip(robot.LEGS, foot_force, strict=True)}
-    phases, _ = capture_swing(plan, i, t, feet, gait, xi_err, omega, loads)
+    phases, _ = capture_swing(plan, i, t, feet, gait, xi_err, omega, loads, trunk)
     return phases[:-1], phases[-1], None
 
 
