@@ -1,11 +1,11 @@
 """Leg-to-leg clearance of a planned swing: the robot's own model posed along the swing.
 
-The model's legs do not collide with each other (``biped.xml``: a cross-over would pass one
-shank through the other unnoticed), so a swing that goes near or across the stance leg is
-checked here before it is planned: the trunk upright, moving from where it is to where the
-push takes it, at the gait's hip height, both legs by the controller's IK, and MuJoCo's distance between every pair of leg
-geoms (thigh, shank, sole) at samples of the swing. Planning time only (a capture step), never
-per tick; one model per thread (``mujoco.MjData`` is not shared).
+A cross-over step passes close to the stance leg. The legs collide in the model (``biped.xml``,
+class 4), so a swing planned through the other leg would trip on it: it is checked before it is
+planned, with the trunk upright, moving from where it is to where the push takes it, at the
+gait's hip height, both legs by the controller's IK, and MuJoCo's distance between every pair of
+leg geoms (thigh, shank, sole) at samples of the swing. Planning time only (a capture step),
+never per tick; one model per thread (``mujoco.MjData`` is not shared).
 """
 
 from __future__ import annotations
