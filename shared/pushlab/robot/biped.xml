@@ -27,7 +27,7 @@
       <geom contype="1" conaffinity="5" friction="1.0 0.02 0.001" solref="0.015 1" solimp="0.9 0.95 0.001" rgba="0.2 0.2 0.25 1"/>
     </default>
     <default class="limb">
-      <geom contype="4" conaffinity="4"/>
+      <geom contype="4" conaffinity="4" solref="0.004 1" solimp="0.95 0.99 0.001"/>
     </default>
     <default class="hittable">
       <geom contype="2" conaffinity="2"/>

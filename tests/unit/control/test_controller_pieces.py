@@ -248,11 +248,13 @@ def test_a_foothold_wanted_well_inside_the_gap_is_a_step_in_front_of_the_stance_
     stance = np.array([0.4, 0.09])
     beside = capture_step_target(np.array([0.55, -0.03]), stance, "right")  # 1 cm inside the gap: kept at it
     assert stance[1] - beside[1] == pytest.approx(MIN_LATERAL_GAP_M) and beside[0] == pytest.approx(0.55)
-    cross = capture_step_target(np.array([0.5, 0.12]), stance, "right")  # wanted 3 cm past the stance sole
+    cross = capture_step_target(np.array([0.5, 0.12]), stance, "right", cross=True)  # wanted 3 cm past the stance sole
     assert cross[1] == pytest.approx(0.12) and cross[0] - stance[0] == pytest.approx(CROSS_FORWARD_M)
-    far = capture_step_target(np.array([0.5, 0.5]), stance, "right")
+    far = capture_step_target(np.array([0.5, 0.5]), stance, "right", cross=True)
     assert far[1] - stance[1] == pytest.approx(CROSS_MAX_M)
-    mirrored = capture_step_target(np.array([0.5, -0.12]), np.array([0.4, -0.09]), "left")
+    along = capture_step_target(np.array([0.5, 0.12]), stance, "right", cross=False)  # a push along the walk
+    assert stance[1] - along[1] == pytest.approx(MIN_LATERAL_GAP_M)
+    mirrored = capture_step_target(np.array([0.5, -0.12]), np.array([0.4, -0.09]), "left", cross=True)
     assert mirrored[1] == pytest.approx(-0.12) and mirrored[0] == pytest.approx(0.4 + CROSS_FORWARD_M)
 
 

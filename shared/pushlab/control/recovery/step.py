@@ -15,7 +15,7 @@ straight on instead was measured worse: the walk's next steps did not absorb the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -72,38 +72,57 @@ def swing_lift(ph: Phase, gait: Gait) -> float:
     return RECOVERY_SWING_HEIGHT_M if ph.recovery else gait.swing_height
 
 
-def capture_step_target(desired: np.ndarray, stance: np.ndarray, swing_leg: str) -> np.ndarray:
+def capture_step_target(desired: np.ndarray, stance: np.ndarray, swing_leg: str, cross: bool = False) -> np.ndarray:
     """The desired foothold limited to the leg's reach. One wanted more than ``CROSS_TRIGGER_M``
-    inside ``MIN_LATERAL_GAP_M`` (a push toward the stance side) becomes a step in front of the
+    inside ``MIN_LATERAL_GAP_M`` (a push toward the stance side), when ``cross`` (the push is mostly
+    sideways: ``sideways``), becomes a step in front of the
     stance sole, at least ``CROSS_FORWARD_M`` ahead of it (the soles and shanks clear), up to a
     cross-over ``CROSS_MAX_M`` past its centre; otherwise the swing sole keeps the gap to its own
     side."""
     side = 1.0 if swing_leg == "left" else -1.0
     dx = min(MAX_STEP_LENGTH_M, max(-BACK_REACH * MAX_STEP_LENGTH_M, float(desired[0] - stance[0])))
     want = side * float(desired[1] - stance[1])
-    if want < MIN_LATERAL_GAP_M - CROSS_TRIGGER_M:
+    if cross and want < MIN_LATERAL_GAP_M - CROSS_TRIGGER_M:
         return np.array([stance[0] + max(dx, CROSS_FORWARD_M), stance[1] + side * max(want, -CROSS_MAX_M)])
     lateral = min(MAX_STEP_LATERAL_M, max(MIN_LATERAL_GAP_M, want))
     return np.array([stance[0] + dx, stance[1] + side * lateral])
 
 
+def sideways(xi_err: np.ndarray) -> bool:
+    """Whether a capture-point error is mostly across the walk (a cross-over may answer it; a
+    step in front of the stance sole is no answer to a push along the walk, backward least)."""
+    return abs(float(xi_err[1])) > abs(float(xi_err[0]))
+
+
 def clear_cross_over(ph: Phase, gait: Gait, trunk: tuple[np.ndarray, np.ndarray]) -> Phase:
-    """A cross-over swing ``ph`` moved back toward its own side, ``CLEARANCE_STEP_M`` at a time,
-    until the legs keep ``LEG_CLEARANCE_M`` apart along it (``control.clearance``) with the
-    trunk going from ``trunk[0]`` (the COM now) to ``trunk[1]`` (the capture point); any other
-    swing as it is."""
+    """A cross-over swing ``ph`` moved back toward its own side (on a ``CLEARANCE_STEP_M`` grid)
+    just as far as the legs then keep ``LEG_CLEARANCE_M`` apart along it (``control.clearance``),
+    the trunk going from ``trunk[0]`` (the COM now) to ``trunk[1]`` (the capture point); back past
+    the stance sole's band it is an ordinary swing. Any other swing as it is. A bisection over the
+    grid: at most five checks (under 1 ms each), once per capture step."""
     if ph.path != SwingPath.FORWARD_FIRST:
         return ph
-    checker = leg_clearance()
+    checker, lift = leg_clearance(), swing_lift(ph, gait)
     side = 1.0 if other(ph.stance) == "left" else -1.0
     stance_y = float(ph.zmp_from[1])
-    while checker.swing(ph, swing_lift(ph, gait), gait.hip_height, *trunk) < LEG_CLEARANCE_M:
-        lateral = side * (float(ph.swing_to[1]) - stance_y) + CLEARANCE_STEP_M
-        ph.swing_to = np.array([ph.swing_to[0], stance_y + side * lateral])
-        if lateral >= CROSSED_GAP_M:
-            ph.path = SwingPath.STRAIGHT
-            break
-    return ph
+    lateral = side * (float(ph.swing_to[1]) - stance_y)
+    n = max(1, math.ceil((CROSSED_GAP_M - lateral) / CLEARANCE_STEP_M - 1e-9))  # grid points still crossing
+
+    def moved(k: int) -> Phase:
+        y = stance_y + side * (lateral + k * CLEARANCE_STEP_M)
+        return replace(ph, swing_to=np.array([ph.swing_to[0], y]),
+                       path=SwingPath.STRAIGHT if k >= n else SwingPath.FORWARD_FIRST)
+
+    def clear(k: int) -> bool:
+        return checker.swing(moved(k), lift, gait.hip_height, *trunk) >= LEG_CLEARANCE_M
+
+    if clear(0):
+        return ph
+    lo, hi = 0, n  # lo does not clear; hi clears, or no longer crosses
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if clear(mid) else (mid, hi)
+    return moved(hi)
 
 
 def swing_path(target: np.ndarray, stance: np.ndarray, swing_leg: str) -> str:
@@ -202,7 +221,7 @@ def capture_swing(plan: FootstepPlan, i: int, t: float, feet: dict[str, np.ndarr
         phases.append(Phase("double", t, t + TRANSFER_S, zmp_now, stance_xy.copy()))
         t += TRANSFER_S
     duration = MAX_RECOVERY_SWING_S
-    target = capture_step_target(nominal + xi_err * math.exp(omega * duration), stance_xy, swing)
+    target = capture_step_target(nominal + xi_err * math.exp(omega * duration), stance_xy, swing, sideways(xi_err))
     phases.append(clear_cross_over(Phase(
         "single", t, t + duration, stance_xy.copy(), stance_xy.copy(), stance=stance,
         swing_from=feet[swing][:2].copy(), swing_to=target.copy(), recovery=True,
@@ -237,7 +256,8 @@ def start_capture(plan: FootstepPlan, i: int, t: float, feet: dict[str, np.ndarr
         duration = min(max(ph.t1 - t, MIN_RECOVERY_SWING_S), MAX_RECOVERY_SWING_S)
         _, sole = swing_sole(ph, t, swing_lift(ph, gait))
         stance_xy = feet[ph.stance][:2].copy()
-        target = capture_step_target(ph.swing_to + xi_err * math.exp(omega * duration), stance_xy, other(ph.stance))
+        target = capture_step_target(ph.swing_to + xi_err * math.exp(omega * duration), stance_xy, other(ph.stance),
+                                     sideways(xi_err))
         return [], clear_cross_over(Phase(
             "single", t, t + duration, stance_xy.copy(), stance_xy.copy(), stance=ph.stance,
             swing_from=sole[:2].copy(), swing_to=target, recovery=True, swing_z0=float(sole[2]),
