@@ -56,6 +56,7 @@ from pushlab.control.recovery.supervisor import (
     Observation,
     RecoverySupervisor,
 )
+from pushlab.control.recovery.touchdown import TouchdownCompliance
 from pushlab.control.stabilizer import Stabilizer, StabilizerGains, StabilizerOutput
 from pushlab.control.tuning import (
     COM_ADAPT_S,
@@ -132,6 +133,7 @@ class WalkingController:
         self.timing = CaptureTiming(self.dt)  # step timing adaptation of capture steps
         self._ref_blend = PatternBlend(REPLAN_BLEND_S)  # the trunk target's lag behind a restarted pattern
         self.estimator = StateEstimator(self.dt)
+        self.touchdown = TouchdownCompliance(self.dt, self.geo.mass * GRAVITY)  # a capture step's landing leg
         self._kp = np.concatenate([KP_LEG, KP_LEG])
         self._kd = np.concatenate([KD_LEG, KD_LEG]).tolist()
 
@@ -170,9 +172,10 @@ class WalkingController:
         targets = _pattern_targets(self.pattern.phase, self.feet, self.gait, t + self.dt, ref_now, com_ref_xy)
         share_left = left_share(targets.support, self.feet, ref_now)
         fb = self._stabilize(state, targets, share_left)
+        self.touchdown.update(t, self.pattern.phase, state.foot_force, state.foot_pos, targets.soles)
         base = self._trunk_target(com, com_ref_xy)
         q_des = self.ik.solve(base, targets.soles["left"], targets.soles["right"])
-        kp = self._kp.copy()  # both legs' stiffness, lowered below where the tick asks
+        kp, kd = self.touchdown.soften(self._kp.copy(), self._kd)  # both legs' gains, lowered where the tick asks
         hip_active = self.hip.active
         self._attitude(state, targets, fb, hip_active, q_des)
         if t < self._soft_ankle_until and targets.support != Support.DOUBLE:
@@ -188,7 +191,7 @@ class WalkingController:
         self.done = t >= self.plan.end_time
         self.supervisor.end_tick(hip_active, self.pattern.phase.recovery)
         return JointCommand(
-            seq=readings.seq, q_des=q_des.tolist(), qd_des=qd_des.tolist(), kp=kp.tolist(), kd=list(self._kd),
+            seq=readings.seq, q_des=q_des.tolist(), qd_des=qd_des.tolist(), kp=kp.tolist(), kd=list(kd),
             tau_ff=tau_ff.tolist(), strategy=self.supervisor.strategy, zmp_ref=ref_now.tolist(),
             com_ref=[*com_ref_xy.tolist(), self.z_c], support=targets.support,
             steps_completed=self.steps_completed, recovery_steps=self.recovery_steps, done=self.done,

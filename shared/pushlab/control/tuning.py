@@ -92,3 +92,35 @@ EARLY_TOUCHDOWN_MIN_STEP_M = 0.06
 HIP_TORQUE_USE = 0.9
 #: The swing sole centre stays this far to its own side of the stance sole centre, m.
 MIN_LATERAL_GAP_M = 0.13
+
+# -- touchdown of a capture step (``recovery.touchdown``) ------------------------------------------
+#: The bound on a capture step's landing sole force, times the weight (m g = 308 N): its peak in
+#: the 0.2 s after touchdown (measured 0.93-1.53 m g on the pushes of tests/integration/
+#: test_touchdown.py and the README's list, 2.1-2.8 m g before the compliant touchdown).
+TOUCHDOWN_FORCE_BOUND = 1.6
+#: Above this sensed force (times m g) the landing leg gives up length (admittance) ...
+TOUCHDOWN_YIELD_FROM = 1.2
+#: ... its sole target rising this fast per newton above it, m/s / N.
+TOUCHDOWN_ADMITTANCE = 1.0e-3
+#: The landing speed of a capture step's sole (estimated descent at the floor), m/s; higher up it
+#: may descend faster by its height over TOUCHDOWN_APPROACH_S (s).
+TOUCHDOWN_SPEED_MPS = 0.15
+TOUCHDOWN_APPROACH_S = 0.12
+#: The sole's target rises at this many times the speed by which it descends faster than allowed.
+TOUCHDOWN_GOVERNOR_GAIN = 2.0
+#: The landing sole's target rises at most this fast (m/s), by at most this much (m); the rise
+#: leaks away with this time constant while neither loop pushes it, s.
+TOUCHDOWN_MAX_RISE_MPS = 1.0
+TOUCHDOWN_MAX_YIELD_M = 0.03
+TOUCHDOWN_LEAK_S = 0.15
+#: After the capture swing's end, and after its sole is down (estimated below TOUCHDOWN_AIRBORNE_M,
+#: m, or TOUCHDOWN_AIRBORNE_S after the end, s), the landing leg is compliant this long (s), its
+#: knee, hip pitch and ankle pitch at this fraction of their stiffness.
+TOUCHDOWN_AIRBORNE_M = 0.003
+TOUCHDOWN_AIRBORNE_S = 0.2
+TOUCHDOWN_COMPLIANT_S = 0.15
+TOUCHDOWN_KP_SCALE = 0.3
+#: ... from this fraction of the capture swing on (servo damping makes the leg's impact mass), and
+#: back to full over this time after the compliant phase, s.
+TOUCHDOWN_SOFT_FROM = 0.5
+TOUCHDOWN_RESTIFFEN_S = 0.1
