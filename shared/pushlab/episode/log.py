@@ -296,7 +296,10 @@ def touchdown_peaks(log: dict, window: np.ndarray, column: str = "foot_force") -
         if not len(down):
             continue
         td = int(down[0])
-        out.append(float(np.nanmax(log[column][td:td + span + 1, leg])))
+        sensed = log[column][td:td + span + 1, leg]
+        sensed = sensed[np.isfinite(sensed)]  # the last row carries no estimate
+        if len(sensed):
+            out.append(float(sensed.max()))
     return out
 
 
