@@ -110,12 +110,15 @@ TOUCHDOWN_ADMITTANCE = 1.0e-3
 #: may descend faster by its height over TOUCHDOWN_APPROACH_S (s).
 TOUCHDOWN_SPEED_MPS = 0.15
 TOUCHDOWN_APPROACH_S = 0.12
-#: The sole's target rises at this many times the speed by which it descends faster than allowed.
+#: The sole's target rises at this many times the speed by which it descends faster than allowed,
+#: while its sensed force is below this fraction of the weight (on the floor the estimated height
+#: drifts: governing it there raised the target by the whole 3 cm and rolled the robot).
 TOUCHDOWN_GOVERNOR_GAIN = 2.0
+TOUCHDOWN_CONTACT = 0.3
 #: The landing sole's target rises at most this fast (m/s), by at most this much (m); the rise
 #: leaks away with this time constant while neither loop pushes it, s.
 TOUCHDOWN_MAX_RISE_MPS = 1.0
-TOUCHDOWN_MAX_YIELD_M = 0.03
+TOUCHDOWN_MAX_YIELD_M = 0.02
 TOUCHDOWN_LEAK_S = 0.15
 #: After the capture swing's end, and after its sole is down (estimated below TOUCHDOWN_AIRBORNE_M,
 #: m, or TOUCHDOWN_AIRBORNE_S after the end, s), the landing leg is compliant this long (s), its

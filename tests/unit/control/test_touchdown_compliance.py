@@ -10,7 +10,9 @@ from pushlab.control.footsteps import Phase
 from pushlab.control.recovery.touchdown import TouchdownCompliance
 from pushlab.control.tuning import (
     TOUCHDOWN_ADMITTANCE,
+    TOUCHDOWN_APPROACH_S,
     TOUCHDOWN_COMPLIANT_S,
+    TOUCHDOWN_CONTACT,
     TOUCHDOWN_GOVERNOR_GAIN,
     TOUCHDOWN_KP_SCALE,
     TOUCHDOWN_MAX_RISE_MPS,
@@ -45,7 +47,7 @@ def test_the_governor_raises_a_sole_that_descends_faster_than_allowed_and_only_t
     ph = capture_swing()
     td.tick(1.30, ph, [WEIGHT, 0.0], [0.0, 0.010])
     td.tick(1.30 + DT, ph, [WEIGHT, 0.0], [0.0, 0.010 - 0.6 * DT])  # 0.6 m/s down at 7 mm
-    allowed = TOUCHDOWN_SPEED_MPS + 0.007 / 0.12
+    allowed = TOUCHDOWN_SPEED_MPS + 0.007 / TOUCHDOWN_APPROACH_S
     assert td.leg == "right"
     assert td.dz == pytest.approx(TOUCHDOWN_GOVERNOR_GAIN * (0.6 - allowed) * DT)
     slow = TouchdownCompliance(DT, WEIGHT)
@@ -93,3 +95,11 @@ def test_a_jump_of_the_estimated_sole_height_moves_the_target_at_the_rise_limit_
     td.tick(1.30, capture_swing(), [WEIGHT, 0.0], [0.0, 0.03])
     td.tick(1.30 + DT, capture_swing(), [WEIGHT, 0.0], [0.0, 0.0])  # 6 m/s "descent" in one tick
     assert td.dz == pytest.approx(TOUCHDOWN_MAX_RISE_MPS * DT)
+
+
+def test_a_sole_that_carries_weight_is_not_governed():
+    td = TouchdownCompliance(DT, WEIGHT)
+    loaded = TOUCHDOWN_CONTACT * WEIGHT + 1.0
+    td.tick(1.30, capture_swing(), [WEIGHT, loaded], [0.0, 0.010])
+    td.tick(1.30 + DT, capture_swing(), [WEIGHT, loaded], [0.0, 0.010 - 0.6 * DT])  # the estimate drifts down
+    assert td.dz == 0.0

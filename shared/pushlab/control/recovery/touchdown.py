@@ -5,10 +5,10 @@ can meet the floor far earlier than planned, descending several times faster tha
 (measured: 0.54 m/s at a third of the swing left, on the sole's edge, 0.86 kN). Two loops on
 the landing leg, from the estimate only (the estimated sole height and the ankle F/T's normal force):
 
-- in the air, a landing-speed governor: the sole's target rises at ``TOUCHDOWN_GOVERNOR_GAIN``
-  times the speed by which the estimated sole descends faster than ``TOUCHDOWN_SPEED_MPS`` plus
-  its height over ``TOUCHDOWN_APPROACH_S`` (the allowed descent slows to the landing speed at the
-  floor);
+- in the air (sensed force below ``TOUCHDOWN_CONTACT`` times the weight), a landing-speed
+  governor: the sole's target rises at ``TOUCHDOWN_GOVERNOR_GAIN`` times the speed by which the
+  estimated sole descends faster than ``TOUCHDOWN_SPEED_MPS`` plus its height over
+  ``TOUCHDOWN_APPROACH_S`` (the allowed descent slows to the landing speed at the floor);
 - from the swing's end (it landed, or its time ran out) for ``TOUCHDOWN_COMPLIANT_S``: the leg's
   knee, hip pitch and ankle pitch at ``TOUCHDOWN_KP_SCALE`` of their stiffness (a stiff leg
   driven to its target lifted the whole robot off the floor, and the other sole landed again at
@@ -35,6 +35,7 @@ from pushlab.control.tuning import (
     TOUCHDOWN_AIRBORNE_S,
     TOUCHDOWN_APPROACH_S,
     TOUCHDOWN_COMPLIANT_S,
+    TOUCHDOWN_CONTACT,
     TOUCHDOWN_GOVERNOR_GAIN,
     TOUCHDOWN_KP_SCALE,
     TOUCHDOWN_LEAK_S,
@@ -53,6 +54,7 @@ class TouchdownCompliance:
     def __init__(self, dt: float, weight_n: float):
         self.dt = dt
         self.limit_n = TOUCHDOWN_YIELD_FROM * weight_n
+        self.contact_n = TOUCHDOWN_CONTACT * weight_n  # a sole carrying this is down: no more governing
         self.leg: str | None = None
         self.until = -math.inf  # the compliant phase ends then
         self.ended = -math.inf  # the last tick of the capture swing
@@ -104,9 +106,10 @@ class TouchdownCompliance:
             self.scale = min(1.0, self.scale + (1.0 - TOUCHDOWN_KP_SCALE) * self.dt / TOUCHDOWN_RESTIFFEN_S)
         push = 0.0
         if active and self._z_prev is not None:
-            descent = (self._z_prev - z) / self.dt
-            allowed = TOUCHDOWN_SPEED_MPS + max(z, 0.0) / TOUCHDOWN_APPROACH_S
-            push = TOUCHDOWN_GOVERNOR_GAIN * max(0.0, descent - allowed)
+            if foot_force[i] < self.contact_n:  # in the air: the landing speed
+                descent = (self._z_prev - z) / self.dt
+                allowed = TOUCHDOWN_SPEED_MPS + max(z, 0.0) / TOUCHDOWN_APPROACH_S
+                push = TOUCHDOWN_GOVERNOR_GAIN * max(0.0, descent - allowed)
             push += TOUCHDOWN_ADMITTANCE * max(0.0, foot_force[i] - self.limit_n)
             push = min(push, TOUCHDOWN_MAX_RISE_MPS)  # an estimate's jump moves the target no further
         self._z_prev = z
