@@ -95,12 +95,12 @@ MIN_LATERAL_GAP_M = 0.13
 
 # -- touchdown of a capture step (``recovery.touchdown``) ------------------------------------------
 #: The bound on a capture step's touchdown force, times the weight (m g = 308 N): the peak normal
-#: force of its landing sole in the 0.2 s after touchdown (tests/integration/test_touchdown.py).
-#: Measured, normal gait, realistic sensing: at most 1.63 m g (501 N) for the capture steps of the
-#: recovered pushes of 13-16 N s from behind, 7 N s sideways and the pinned ball pushes, 1.77 m g
-#: (545 N) for a second capture step (3.1 and 4.1 m g before the compliant touchdown). Not held:
-#: pushes of 17 N s or more late in a swing, whose re-aimed sole meets the floor within a control
-#: tick (1.5-1.7 kN on the plant, 0.4-0.6 kN sensed; 1.6-1.9 kN before).
+#: force of its landing sole in the 0.2 s after touchdown, held (tests/integration/test_touchdown.py)
+#: for the capture steps of 13-16 N s pushes from behind and 7 N s sideways (normal gait, realistic
+#: sensing: 0.6-1.5 m g, were 0.8-2.8). Harder pushes exceed it, less than before: the high ball
+#: push from behind 2.0-2.4 m g in the normal gait (were 2.5-3.3), at most 2.0 in the crouched
+#: gaits (were 2.5-3.5), 16 N s at 3.4 s 2.7; late in a swing from 17 N s on the re-aimed sole
+#: meets the floor within a control tick: 5.1-5.6 m g on the plant (were 5.6-6.2), 1.4-2.0 sensed.
 TOUCHDOWN_FORCE_BOUND = 1.8
 #: Above this sensed force (times m g) the landing leg gives up length (admittance) ...
 TOUCHDOWN_YIELD_FROM = 1.2
