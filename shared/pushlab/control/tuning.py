@@ -97,10 +97,10 @@ MIN_LATERAL_GAP_M = 0.13
 #: The bound on a capture step's touchdown force, times the weight (m g = 308 N): the peak normal
 #: force of its landing sole in the 0.2 s after touchdown, held (tests/integration/test_touchdown.py)
 #: for the capture steps of 13-16 N s pushes from behind and 7 N s sideways (normal gait, realistic
-#: sensing: 0.6-1.5 m g, were 0.8-2.8). Harder pushes exceed it, less than before: the high ball
-#: push from behind 2.0-2.4 m g in the normal gait (were 2.5-3.3), at most 2.0 in the crouched
-#: gaits (were 2.5-3.5), 16 N s at 3.4 s 2.7; late in a swing from 17 N s on the re-aimed sole
-#: meets the floor within a control tick: 5.1-5.6 m g on the plant (were 5.6-6.2), 1.4-2.0 sensed.
+#: sensing: at most 1.5 m g, were up to 2.8). Harder pushes exceed it, less than before: high ball
+#: pushes from behind up to 2.4 m g in the normal gait (were 3.3), up to 2.0 in the crouched gaits
+#: (were 3.5), 16 N s at 3.4 s 2.7; 17-19 N s late in a swing, where the re-aimed sole meets the
+#: floor within a control tick, 5.1-5.6 m g on the plant (were 5.6-6.2), 1.4-2.0 m g sensed.
 TOUCHDOWN_FORCE_BOUND = 1.8
 #: Above this sensed force (times m g) the landing leg gives up length (admittance) ...
 TOUCHDOWN_YIELD_FROM = 1.2
