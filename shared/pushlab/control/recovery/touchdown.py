@@ -2,22 +2,26 @@
 
 A capture step's swing is planned from the trunk's target, but a pushed robot tips: its swing sole
 can meet the floor far earlier than planned, descending several times faster than the profile
-(measured: 0.54 m/s at a third of the swing left, on the sole's edge, 0.86 kN). Two loops on
-the landing leg, from the estimate only (the estimated sole height and the ankle F/T's normal force):
+(measured: 0.54 m/s at a third of the swing left, on the sole's edge, 0.86 kN), and a stiff leg
+driven to its target after touchdown lifted the whole robot off the floor (the other sole landed
+again at 0.7-0.8 kN). On the landing leg, from the estimate only (the estimated sole height and
+the ankle F/T's normal force):
 
 - in the air (sensed force below ``TOUCHDOWN_CONTACT`` times the weight), a landing-speed
   governor: the sole's target rises at ``TOUCHDOWN_GOVERNOR_GAIN`` times the speed by which the
   estimated sole descends faster than ``TOUCHDOWN_SPEED_MPS`` plus its height over
   ``TOUCHDOWN_APPROACH_S`` (the allowed descent slows to the landing speed at the floor);
-- from the swing's end (it landed, or its time ran out) for ``TOUCHDOWN_COMPLIANT_S``: the leg's
-  knee, hip pitch and ankle pitch at ``TOUCHDOWN_KP_SCALE`` of their stiffness (a stiff leg
-  driven to its target lifted the whole robot off the floor, and the other sole landed again at
-  0.7-0.8 kN), and a force-limiting admittance: the target rises at ``TOUCHDOWN_ADMITTANCE`` m/s
-  per newton of sensed force above ``TOUCHDOWN_YIELD_FROM`` times the weight.
+- compliant gains: from ``TOUCHDOWN_SOFT_FROM`` of the swing until ``TOUCHDOWN_COMPLIANT_S``
+  after its end (it landed, or its time ran out; and the sole is estimated down), the knee, hip
+  pitch and ankle pitch stiffness and damping at ``TOUCHDOWN_KP_SCALE``, back to full over
+  ``TOUCHDOWN_RESTIFFEN_S`` (the damping couples the leg's mass into the impact);
+- in that compliant phase, a force-limiting admittance: the target rises at
+  ``TOUCHDOWN_ADMITTANCE`` m/s per newton of sensed force above ``TOUCHDOWN_YIELD_FROM`` times the
+  weight.
 
 The target offset is one (rising at most ``TOUCHDOWN_MAX_RISE_MPS``, by at most
-``TOUCHDOWN_MAX_YIELD_M``); it leaks away
-(``TOUCHDOWN_LEAK_S``) while neither loop pushes it, so the leg regains its length.
+``TOUCHDOWN_MAX_YIELD_M``); it leaks away (``TOUCHDOWN_LEAK_S``) while neither loop pushes it, so
+the leg regains its length.
 """
 
 from __future__ import annotations
