@@ -104,3 +104,42 @@ CROSS_MAX_M = 0.06
 LEG_CLEARANCE_M = 0.01
 #: ... moved back toward its own side this much at a time until it does, m.
 CLEARANCE_STEP_M = 0.01
+
+# -- touchdown of a capture step (``recovery.touchdown``) ------------------------------------------
+#: The bound on a capture step's touchdown force, times the weight (m g = 308 N): the peak normal
+#: force of its landing sole in the 0.2 s after touchdown, held (tests/integration/test_touchdown.py)
+#: for the capture steps of 13-16 N s pushes from behind and 7 N s sideways (normal gait, realistic
+#: sensing: at most 1.5 m g, were up to 2.8). Harder pushes exceed it, less than before: high ball
+#: pushes from behind up to 2.4 m g in the normal gait (were 3.3), up to 2.0 in the crouched gaits
+#: (were 3.5), 16 N s at 3.4 s 2.7; 17-19 N s late in a swing, where the re-aimed sole meets the
+#: floor within a control tick, 5.1-5.6 m g on the plant (were 5.6-6.2), 1.4-2.0 m g sensed.
+TOUCHDOWN_FORCE_BOUND = 1.8
+#: Above this sensed force (times m g) the landing leg gives up length (admittance) ...
+TOUCHDOWN_YIELD_FROM = 1.2
+#: ... its sole target rising this fast per newton above it, m/s / N.
+TOUCHDOWN_ADMITTANCE = 1.0e-3
+#: The landing speed of a capture step's sole (estimated descent at the floor), m/s; higher up it
+#: may descend faster by its height over TOUCHDOWN_APPROACH_S (s).
+TOUCHDOWN_SPEED_MPS = 0.15
+TOUCHDOWN_APPROACH_S = 0.12
+#: The sole's target rises at this many times the speed by which it descends faster than allowed,
+#: while its sensed force is below this fraction of the weight (on the floor the estimated height
+#: drifts: governing it there raised the target by the whole 3 cm and rolled the robot).
+TOUCHDOWN_GOVERNOR_GAIN = 2.0
+TOUCHDOWN_CONTACT = 0.3
+#: The landing sole's target rises at most this fast (m/s), by at most this much (m); the rise
+#: leaks away with this time constant while neither loop pushes it, s.
+TOUCHDOWN_MAX_RISE_MPS = 1.0
+TOUCHDOWN_MAX_YIELD_M = 0.02
+TOUCHDOWN_LEAK_S = 0.15
+#: After the capture swing's end, and after its sole is down (estimated below TOUCHDOWN_AIRBORNE_M,
+#: m, or TOUCHDOWN_AIRBORNE_S after the end, s), the landing leg is compliant this long (s), its
+#: knee, hip pitch and ankle pitch at this fraction of their stiffness.
+TOUCHDOWN_AIRBORNE_M = 0.003
+TOUCHDOWN_AIRBORNE_S = 0.2
+TOUCHDOWN_COMPLIANT_S = 0.15
+TOUCHDOWN_KP_SCALE = 0.3
+#: ... from this fraction of the capture swing on (servo damping makes the leg's impact mass), and
+#: back to full over this time after the compliant phase, s.
+TOUCHDOWN_SOFT_FROM = 0.5
+TOUCHDOWN_RESTIFFEN_S = 0.1
