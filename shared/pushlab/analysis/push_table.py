@@ -40,8 +40,7 @@ def run_cell(c: Cell) -> dict:
     push = run_episode(cfg).summary()["pushes"][0]
     return {"gait": c.gait, "angle_deg": c.angle_deg, "level": c.level, "time_s": c.time_s,
             "recovered": push["recovered"], "delivered_angle_deg": push["delivered_angle_deg"],
-            "impulse_ns": push["impulse_ns"], "delta_v_mps": push["delta_v_mps"],
-            "touchdown_peak_n": push["touchdown_peak_n"]}
+            "impulse_ns": push["impulse_ns"], "delta_v_mps": push["delta_v_mps"]}
 
 
 def table(sensors: str, gaits=GAIT_NAMES, angles=ANGLES_DEG, levels=LEVELS, strategies=StrategySet.ANKLE_HIP_STEP,
@@ -68,15 +67,12 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(rows))
         return 0
     print(f"recovered of {len(a.levels) * 8} ({'+'.join(a.levels)} at 8 phases), sensors {a.sensors}")
-    print("angle  " + "  ".join(f"{g:>8s}" for g in a.gaits) + "  delivered angle (min..max)  touchdown peak (max, N)")
+    print("angle  " + "  ".join(f"{g:>8s}" for g in a.gaits) + "  delivered angle (min..max)")
     for ang in a.angles:
         cells = [r for r in rows if r["angle_deg"] == ang]
         counts = [sum(r["recovered"] for r in cells if r["gait"] == g) for g in a.gaits]
         da = [r["delivered_angle_deg"] for r in cells]
-        peaks = [r["touchdown_peak_n"] for r in cells if r["touchdown_peak_n"] is not None]
-        peak = f"{max(peaks):.0f}" if peaks else "-"  # of the capture steps taken
-        spread = f"{min(da):+.1f}..{max(da):+.1f}"
-        print(f"{ang:+5.0f}  " + "  ".join(f"{n:8d}" for n in counts) + f"  {spread}  {peak:>10s}")
+        print(f"{ang:+5.0f}  " + "  ".join(f"{n:8d}" for n in counts) + f"  {min(da):+.1f}..{max(da):+.1f}")
     return 0
 
 

@@ -56,7 +56,6 @@ from pushlab.control.recovery.supervisor import (
     Observation,
     RecoverySupervisor,
 )
-from pushlab.control.recovery.touchdown import TouchdownCompliance
 from pushlab.control.stabilizer import Stabilizer, StabilizerGains, StabilizerOutput
 from pushlab.control.tuning import (
     COM_ADAPT_S,
@@ -133,7 +132,6 @@ class WalkingController:
         self.timing = CaptureTiming(self.dt)  # step timing adaptation of capture steps
         self._ref_blend = PatternBlend(REPLAN_BLEND_S)  # the trunk target's lag behind a restarted pattern
         self.estimator = StateEstimator(self.dt)
-        self.touchdown = TouchdownCompliance(self.dt, self.geo.mass * GRAVITY)  # a capture step's landing leg
         self._kp = np.concatenate([KP_LEG, KP_LEG])
         self._kd = np.concatenate([KD_LEG, KD_LEG]).tolist()
 
@@ -172,10 +170,9 @@ class WalkingController:
         targets = _pattern_targets(self.pattern.phase, self.feet, self.gait, t + self.dt, ref_now, com_ref_xy)
         share_left = left_share(targets.support, self.feet, ref_now)
         fb = self._stabilize(state, targets, share_left)
-        self.touchdown.update(t, self.pattern.phase, state.foot_force, state.foot_pos, targets.soles)
         base = self._trunk_target(com, com_ref_xy)
         q_des = self.ik.solve(base, targets.soles["left"], targets.soles["right"])
-        kp, kd = self.touchdown.soften(self._kp.copy(), self._kd)  # both legs' gains, lowered where the tick asks
+        kp = self._kp.copy()  # both legs' stiffness, lowered below where the tick asks
         hip_active = self.hip.active
         self._attitude(state, targets, fb, hip_active, q_des)
         if t < self._soft_ankle_until and targets.support != Support.DOUBLE:
@@ -191,7 +188,7 @@ class WalkingController:
         self.done = t >= self.plan.end_time
         self.supervisor.end_tick(hip_active, self.pattern.phase.recovery)
         return JointCommand(
-            seq=readings.seq, q_des=q_des.tolist(), qd_des=qd_des.tolist(), kp=kp.tolist(), kd=list(kd),
+            seq=readings.seq, q_des=q_des.tolist(), qd_des=qd_des.tolist(), kp=kp.tolist(), kd=list(self._kd),
             tau_ff=tau_ff.tolist(), strategy=self.supervisor.strategy, zmp_ref=ref_now.tolist(),
             com_ref=[*com_ref_xy.tolist(), self.z_c], support=targets.support,
             steps_completed=self.steps_completed, recovery_steps=self.recovery_steps, done=self.done,
@@ -322,10 +319,13 @@ class WalkingController:
         if self.timing.running(i):
             return  # this swing already is one
         self._anchor_feet(state)
+        com = np.asarray(state.com[:2], dtype=float)
+        trunk = (com, com + np.asarray(state.com_vel[:2], dtype=float) / self.omega)
         transfer, swing_phase, self.timing.step = start_capture(self.plan, i, t, self.feet, self.gait, xi_err,
                                                                 self.omega, state.foot_force, self.geo.mass * GRAVITY,
-                                                                _com_and_capture_point(state, self.omega))
-        self._replan(swing_phase, state, transfer, blend=blends(self.plan, i, swing_phase, self.timing.step))
+                                                                trunk)
+        blend = blends(self.plan, i, swing_phase, self.timing.step)
+        self._replan(swing_phase, state, transfer, blend=blend)
         self._soft_ankle_until = swing_phase.t1
         self.recovery_steps += 1
         self.hip.active = False
@@ -348,12 +348,6 @@ class WalkingController:
         limit = self.geo.torque_limits[robot.joint_index("left_hip_pitch")]
         loaded = sum(f > CONTACT_FRACTION * self.geo.mass * GRAVITY for f in self._state.foot_force)
         return HIP_TORQUE_USE * limit * max(1, loaded)
-
-
-def _com_and_capture_point(state: Estimate, omega: float) -> tuple[np.ndarray, np.ndarray]:
-    """The estimated COM and capture point (x y): where the trunk is and where a push takes it."""
-    com = np.asarray(state.com[:2], dtype=float)
-    return com, com + np.asarray(state.com_vel[:2], dtype=float) / omega
 
 
 def _pattern_targets(ph: Phase, feet: dict[str, np.ndarray], gait: Gait, t_next: float, ref_now: np.ndarray,

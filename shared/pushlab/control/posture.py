@@ -17,7 +17,7 @@ from pushlab.control.vec3 import cross, mat_vec, sub
 from pushlab.vocabulary import Support
 
 LEG_SLICE = {"left": slice(0, 6), "right": slice(6, 12)}
-HIP_YAW, HIP_ROLL, HIP_PITCH, KNEE, ANKLE_PITCH, ANKLE_ROLL = 0, 1, 2, 3, 4, 5  # offsets inside a leg's slice
+HIP_YAW, HIP_ROLL, HIP_PITCH, ANKLE_PITCH, ANKLE_ROLL = 0, 1, 2, 4, 5  # offsets inside a leg's slice
 EYE3 = np.eye(3)
 
 def span(idx: np.ndarray) -> slice | np.ndarray:

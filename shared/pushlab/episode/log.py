@@ -19,8 +19,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from pushlab import robot
-from pushlab.config import CONTACT_FRACTION, GRAVITY
+from pushlab.config import GRAVITY
 from pushlab.episode.config import EpisodeConfig
 from pushlab.state import JointCommand, SensorReadings
 from pushlab.vocabulary import RECOVERY_STRATEGIES, Strategy, StrategySet, Support
@@ -29,11 +28,6 @@ from pushlab.world.truth import GroundTruth
 
 #: The ground-truth fields the trajectory hash covers, in this order, as float64 bytes.
 HASHED_FIELDS: tuple[str, ...] = ("q", "qd", "base_pos", "base_quat", "com", "com_vel")
-#: A capture step's touchdown force is the peak normal force of its landing sole this long from
-#: the sole's first contact, s.
-TOUCHDOWN_WINDOW_S = 0.2
-#: A sole below this normal force is in the air, N (the plant's ``CONTACT_FRACTION`` of the weight).
-_AIR_N = CONTACT_FRACTION * robot.geometry().mass * GRAVITY
 #: The strategy column of the first row (no command yet).
 NO_STRATEGY = StrategySet.NONE
 _RANKED: frozenset[str] = frozenset({Strategy.WALK, *RECOVERY_STRATEGIES})
@@ -262,54 +256,7 @@ def _push_outcome(log: dict, push: dict, t_next: float, fell: bool, steps_planne
     out["steps_taken"] = int(steps[-1] - steps[0]) if len(steps) else 0
     out["recovered"] = bool(not fell and log["steps_completed"][-1] >= steps_planned)
     out["capture_point_margin_m"] = float(np.nanmin(margin)) if np.any(np.isfinite(margin)) else None
-    peaks = touchdown_peaks(log, window)
-    out["touchdown_peak_n"] = max(peaks) if peaks else None
     return out
 
 
-def touchdown_peaks(log: dict, window: np.ndarray, column: str = "foot_force") -> list[float]:
-    """The touchdown force of each capture step begun in the rows of ``window``: the peak normal
-    force (``column``: the plant's, or ``est_foot_force`` for the sensed one) of its landing sole in
-    the ``TOUCHDOWN_WINDOW_S`` after that sole, in the air during its swing, first carries more than
-    ``CONTACT_FRACTION`` of the weight (by the plant's force).
-
-    A capture step begins where ``recovery_steps`` grows; its landing sole is the one off the
-    support of the next single-support row (a step lifted from two soles may wait a weight transfer).
-    """
-    t, support, steps, force = log["t"], log["support"], log["recovery_steps"], log["foot_force"]
-    n = len(t)
-    if n < 2:
-        return []
-    span = int(round(TOUCHDOWN_WINDOW_S / (t[1] - t[0])))
-    single = (support == Support.LEFT) | (support == Support.RIGHT)
-    out = []
-    for k in np.flatnonzero(window[1:] & (steps[1:] > steps[:-1])) + 1:
-        rows = k + np.flatnonzero(single[k:])
-        if not len(rows):
-            continue
-        j = int(rows[0])
-        leg = 1 - robot.LEGS.index(str(support[j]))
-        air = j + np.flatnonzero(force[j:, leg] < _AIR_N)
-        if not len(air):
-            continue
-        down = int(air[0]) + np.flatnonzero(force[int(air[0]):, leg] >= _AIR_N)
-        if not len(down):
-            continue
-        td = int(down[0])
-        sensed = log[column][td:td + span + 1, leg]
-        sensed = sensed[np.isfinite(sensed)]  # the last row carries no estimate
-        if len(sensed):
-            out.append(float(sensed.max()))
-    return out
-
-
-__all__ = [
-    "COLUMN_DTYPES",
-    "HASHED_FIELDS",
-    "LOG_COLUMNS",
-    "NO_STRATEGY",
-    "TOUCHDOWN_WINDOW_S",
-    "EpisodeLogger",
-    "LogRow",
-    "touchdown_peaks",
-]
+__all__ = ["COLUMN_DTYPES", "HASHED_FIELDS", "LOG_COLUMNS", "NO_STRATEGY", "EpisodeLogger", "LogRow"]

@@ -361,9 +361,6 @@ class PushOutcome(DeliveredPush):
     steps_taken: int
     recovered: bool
     capture_point_margin_m: float | None
-    #: the peak normal force of a capture step's landing sole in the 0.2 s after its touchdown (the
-    #: largest of the push's capture steps), N; None without a capture step
-    touchdown_peak_n: float | None = None
 
 
 @dataclass

@@ -221,23 +221,3 @@ def test_the_estimation_score_is_the_rms_of_known_errors():
     same = EstimationScore()
     same.add(truth, est([0.0] * 3, [0.0] * 3, [0.0] * 3, [-1.0, 0.0, 0.0, 0.0]))  # -q is q
     assert same.summary()["orientation_rms_rad"] == pytest.approx(0.0, abs=1e-7)
-
-
-def test_a_capture_steps_touchdown_peak_is_its_landing_soles_after_it_first_carries_weight():
-    from pushlab.episode.log import TOUCHDOWN_WINDOW_S, touchdown_peaks
-
-    dt, n = 0.005, 120
-    t = np.arange(n) * dt
-    support = np.array(["double"] * 10 + ["left"] * 40 + ["double"] * 70)  # a weight transfer, then the swing
-    steps = np.array([0] * 5 + [1] * (n - 5))  # the capture step begins at row 5
-    force = np.zeros((n, 2))
-    force[:, 0] = 300.0
-    force[:12, 1] = 150.0  # the right sole carries weight, lifts at row 12 ...
-    force[52:, 1] = 200.0  # ... lands at row 52
-    force[60, 1] = 640.0  # its peak, inside the window
-    force[52 + int(round(TOUCHDOWN_WINDOW_S / dt)) + 1, 1] = 900.0  # beyond the window
-    log = {"t": t, "support": support, "recovery_steps": steps, "foot_force": force,
-           "est_foot_force": force * 0.9}
-    assert touchdown_peaks(log, t >= 0.0) == [640.0]
-    assert touchdown_peaks(log, t >= 0.0, "est_foot_force") == [pytest.approx(576.0)]
-    assert touchdown_peaks(log, t >= 0.1) == []  # the step began before the window
