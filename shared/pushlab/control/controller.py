@@ -319,13 +319,10 @@ class WalkingController:
         if self.timing.running(i):
             return  # this swing already is one
         self._anchor_feet(state)
-        com = np.asarray(state.com[:2], dtype=float)
-        trunk = (com, com + np.asarray(state.com_vel[:2], dtype=float) / self.omega)
         transfer, swing_phase, self.timing.step = start_capture(self.plan, i, t, self.feet, self.gait, xi_err,
                                                                 self.omega, state.foot_force, self.geo.mass * GRAVITY,
-                                                                trunk)
-        blend = blends(self.plan, i, swing_phase, self.timing.step)
-        self._replan(swing_phase, state, transfer, blend=blend)
+                                                                _com_and_capture_point(state, self.omega))
+        self._replan(swing_phase, state, transfer, blend=blends(self.plan, i, swing_phase, self.timing.step))
         self._soft_ankle_until = swing_phase.t1
         self.recovery_steps += 1
         self.hip.active = False
@@ -348,6 +345,12 @@ class WalkingController:
         limit = self.geo.torque_limits[robot.joint_index("left_hip_pitch")]
         loaded = sum(f > CONTACT_FRACTION * self.geo.mass * GRAVITY for f in self._state.foot_force)
         return HIP_TORQUE_USE * limit * max(1, loaded)
+
+
+def _com_and_capture_point(state: Estimate, omega: float) -> tuple[np.ndarray, np.ndarray]:
+    """The estimated COM and capture point (x y): where the trunk is and where a push takes it."""
+    com = np.asarray(state.com[:2], dtype=float)
+    return com, com + np.asarray(state.com_vel[:2], dtype=float) / omega
 
 
 def _pattern_targets(ph: Phase, feet: dict[str, np.ndarray], gait: Gait, t_next: float, ref_now: np.ndarray,
