@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 from pushlab.numerics import pin_numeric_paths
+
+# Nothing here renders with MuJoCo (Rerun draws): like the deploy image (deploy/Dockerfile), no GL
+# back end, so importing mujoco (this process and every one the tests start) does not load glfw,
+# which probes its library in a subprocess of its own (about 0.1 CPU-s a process).
+os.environ.setdefault("MUJOCO_GL", "disable")
 
 # First of all: the pinned trajectory hashes hold on any AVX2 x86-64 CPU (pushlab/numerics.py).
 if not pin_numeric_paths() and "numpy" in sys.modules:

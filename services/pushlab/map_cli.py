@@ -5,13 +5,22 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import TYPE_CHECKING
 
-from pushlab.analysis.boundary import STEPS, TOLERANCE_DV_MPS
-from pushlab.analysis.level_policy import DEFAULT_POLICY_TASK, POLICY_TASKS
-from pushlab.analysis.push_map import EDGE_FACTORS, STEPS_AFTER, MapSettings, compare_cells, edge_bases
+from pushlab.analysis.options import (
+    DEFAULT_POLICY_TASK,
+    EDGE_FACTORS,
+    POLICY_TASKS,
+    STEPS,
+    STEPS_AFTER,
+    TOLERANCE_DV_MPS,
+)
 from pushlab.config import DEFAULT_GAIT, GAIT_NAMES
 from pushlab.vocabulary import STRATEGY_SET_NAMES, StrategySet
 from pushlab.walk_cli import add_sensors_argument
+
+if TYPE_CHECKING:
+    from pushlab.analysis.push_map import MapSettings
 
 
 def register(sub, serve_sub) -> None:
@@ -52,6 +61,8 @@ def register(sub, serve_sub) -> None:
 
 
 def _settings(args: argparse.Namespace) -> MapSettings:
+    from pushlab.analysis.push_map import MapSettings
+
     try:
         factors = tuple(float(f) for f in args.edge_factors.split(",") if f.strip())
     except ValueError:
@@ -117,6 +128,7 @@ def _measure(settings: MapSettings, args: argparse.Namespace, edge_of: dict | No
 
 
 def _map(args: argparse.Namespace) -> int:
+    from pushlab.analysis.push_map import compare_cells, edge_bases
     from pushlab.analysis.push_map_io import load_map, write_map
 
     try:

@@ -92,7 +92,7 @@ def register(sub, serve_sub) -> None:  # noqa: ARG001
 
 def add_policy_task_argument(p: argparse.ArgumentParser) -> None:
     """``--policy-task``: which task's model chooses the strategy (``level_policy.POLICY_TASKS``)."""
-    from pushlab.analysis.level_policy import DEFAULT_POLICY_TASK, POLICY_TASKS
+    from pushlab.analysis.options import DEFAULT_POLICY_TASK, POLICY_TASKS
 
     p.add_argument("--policy-task", choices=POLICY_TASKS, default=DEFAULT_POLICY_TASK,
                    help=f"the model's task: push (its level picks the strategy) or strategy (the predicted "

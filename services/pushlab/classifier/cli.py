@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from pushlab.analysis.features import RANKINGS, TASKS
+from pushlab.analysis.options import RANKINGS, TASKS
 from pushlab.config import every_core
 from pushlab.vocabulary import SensorProfile
 

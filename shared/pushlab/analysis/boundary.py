@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pushlab import robot
+from pushlab.analysis.options import STEPS, TOLERANCE_DV_MPS
 from pushlab.config import DEFAULT_GAIT, GAITS, PUSH_LEVEL_NAMES
 from pushlab.control.recovery.capturability import bounds
 from pushlab.episode.fork import PrePushWalk
@@ -27,10 +28,7 @@ from pushlab.vocabulary import PushMode, SensorProfile, Strategy, StrategySet, S
 from pushlab.world.pushes import PushSpec
 
 FIRST_PUSH_S = 2.0  # the walk is established by then
-STEPS = 12
 MAX_IMPULSE_NS = 30.0
-#: The bisection ends when its bracket spans this much COM velocity change (m/s, measured).
-TOLERANCE_DV_MPS = 0.01
 #: A trial stops once the robot walks again this many footsteps after the push (``EarlyStop``);
 #: it gives the full episode's ``recovered`` (tests/integration/test_push_map.py).
 STOP_STEPS = 4

@@ -38,11 +38,11 @@ from typing import Any
 
 import numpy as np
 
+from pushlab.analysis.options import RANKINGS, TASKS
 from pushlab.config import GAIT_NAMES, GAITS
 from pushlab.robot import CLASSIFIED_JOINTS, LEGS
 from pushlab.vocabulary import Support
 
-TASKS: tuple[str, ...] = ("gait", "push", "region", "strategy")
 #: The dataset column each task predicts.
 TASK_LABEL: dict[str, str] = {"gait": "gait", "push": "push_level", "region": "region", "strategy": "strategy_need"}
 #: Tasks whose features end ``EARLY_S`` after the detected push (their labels come later).
@@ -554,7 +554,6 @@ def labels(task: str, rows: Sequence[Mapping[str, Any]]) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- ranking (the paper's selection)
-RANKINGS: tuple[str, ...] = ("anova", "mutual_info")
 
 
 def rank_features(X: np.ndarray, y: np.ndarray, method: str = "anova", seed: int = 0) -> np.ndarray:

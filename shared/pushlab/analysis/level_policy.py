@@ -22,12 +22,9 @@ from pathlib import Path
 
 from pushlab.analysis.model import Model
 from pushlab.analysis.model_store import ModelStore, latest_by_task
+from pushlab.analysis.options import DEFAULT_POLICY_TASK, POLICY_TASKS
 
 IMPACT_FEATURE = "impact_dv"
-#: The tasks whose models can choose the strategy in the loop.
-POLICY_TASKS: tuple[str, ...] = ("push", "strategy")
-#: What ``--policy-task`` means when it is not given (the push level, as before the strategy need).
-DEFAULT_POLICY_TASK = POLICY_TASKS[0]
 
 
 def policy_model(models_dir: str | os.PathLike, model_id: str | None = None,

@@ -36,14 +36,11 @@ from pushlab.analysis.boundary import (
     trial,
 )
 from pushlab.analysis.level_policy import DEFAULT_POLICY_TASK, pinned
+from pushlab.analysis.options import EDGE_FACTORS, STEPS_AFTER
 from pushlab.config import DEFAULT_GAIT, GAITS, GRAVITY
 from pushlab.control.recovery.capturability import bounds
 from pushlab.vocabulary import SensorProfile, StrategySet, Support
 
-#: The pushes tried around each cell's edge, as multiples of its largest recovered impulse.
-EDGE_FACTORS: tuple[float, ...] = (0.8, 0.9, 1.0, 1.1, 1.2)
-#: The footsteps a cell's robot must walk after the push to pass.
-STEPS_AFTER = 4
 #: A direction has a component along an axis when the angle to it is within 90 - 22.5 degrees.
 _AXIS_COMPONENT = math.sin(math.radians(22.5))
 #: The analytic bounds each cell carries (keys of ``Bounds.as_dv``): one step and N steps.
