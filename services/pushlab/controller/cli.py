@@ -43,6 +43,8 @@ def _serve(args: argparse.Namespace) -> int:
     apply_from_args(args, "controller")  # before the session opens: its threads inherit it
     robots = None if args.all or not args.robot else [keys.check_robot_id(r) for r in args.robot]
     factory = FACTORIES[args.core]
+    if args.core == "walking":  # the core's code (numpy, scipy, MuJoCo) loaded before the service says it is
+        import pushlab.episode.runner  # noqa: F401  ready: the first state of the first episode is answered at once
     if args.strategy_from_classifier:  # the CLI composes services: the classifier's model, in this core
         from pushlab.analysis.level_policy import push_level_policy
         from pushlab.episode.runner import EpisodeConfig, make_controller
