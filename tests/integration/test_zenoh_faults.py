@@ -7,7 +7,9 @@ import time
 
 import pytest
 import zenoh
-from zenoh_client import Collector, Stack, client_config, query, wait_token, walk_in_process
+from zenoh_client import Collector, Stack, client_config, query, wait_token
+
+from tests.helpers.walk_reference import walk_json
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -48,9 +50,11 @@ def test_controller_killed_mid_walk_degrades_then_resumes_and_finishes(one_robot
     ep = start(session, "r1", {"gait": "normal", "steps": 6, "clock": "lockstep"})
     col.wait_for(lambda m: m.key.endswith("/state") and m.obj.get("episode") == ep and m.obj["seq"] >= 400,
                  30, "walking")
+    before = time.monotonic()
     st.procs["ctl-a"].kill9()
     killed = time.monotonic()
-    deg = col.wait_for(lambda m: m.key.endswith("/status") and m.obj.get("episode") == ep
+    # the status of this degradation (an episode whose first command timed out degraded once already)
+    deg = col.wait_for(lambda m: m.key.endswith("/status") and m.obj.get("episode") == ep and m.wall >= before
                        and m.obj.get("health") == "degraded", 10, "degraded status")
     assert deg.wall - killed < 3.0  # liveliness, not only the lockstep timeout
     assert deg.obj["state"] == "degraded" and deg.obj["degraded"] is True and deg.obj["degrade_reason"]
@@ -100,8 +104,8 @@ def two_robots(tmp_path):
 
 def test_two_sims_one_controller_no_crosstalk_and_a_killed_sim(two_robots):
     st, session, col = two_robots
-    ref1 = walk_in_process("--gait", "normal", "--steps", "4", "--push", "low@1.2")
-    ref2 = walk_in_process("--gait", "crouch1", "--steps", "3", "--seed", "5")
+    ref1 = walk_json("--gait", "normal", "--steps", "4", "--push", "low@1.2")
+    ref2 = walk_json("--gait", "crouch1", "--steps", "3", "--seed", "5")
     e1 = start(session, "r1", {"gait": "normal", "steps": 4, "pushes": [{"level": "low", "time_s": 1.2}]})
     e2 = start(session, "r2", {"gait": "crouch1", "steps": 3, "seed": 5})
     s1, s2 = summary_of(col, "r1", e1), summary_of(col, "r2", e2)

@@ -16,11 +16,12 @@ import time
 
 import pytest
 import zenoh
-from zenoh_client import Collector, Stack, client_config, query, wait_token, walk_in_process
+from zenoh_client import Collector, Stack, client_config, query, wait_token
 
 from pushlab.sim.lease import ControlLease
 from pushlab.sim.presence import ControllerPresence
 from pushlab.transport import auth
+from tests.helpers.walk_reference import walk_json
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -32,7 +33,7 @@ RSS_LIMIT_KB = 300 * 1024
 
 @pytest.fixture(scope="module")
 def reference() -> dict:
-    return walk_in_process(*EPISODE_ARGS)
+    return walk_json(*EPISODE_ARGS)
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,9 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from zenoh_client import Collector, Proc, free_port, query, wait_token, walk_in_process
+from zenoh_client import Collector, Proc, free_port, query, wait_token
+
+from tests.helpers.walk_reference import walk_json
 
 pytestmark = [pytest.mark.timeout(180),
               pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl not installed")]
@@ -70,7 +72,7 @@ def secure(tmp_path_factory):
 
 def test_the_secure_profile_runs_episodes_and_keeps_each_identity_to_its_job(secure):
     conf, _, procs = secure
-    reference = walk_in_process(*ARGS)
+    reference = walk_json(*ARGS)
     with open_as(conf["operator"]) as operator, open_as(conf["viewer"]) as viewer:
         seen, ops = Collector(), Collector()
         viewer.declare_subscriber(f"pushlab/{R}/**", seen)

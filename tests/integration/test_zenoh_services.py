@@ -1,7 +1,7 @@
 """The Zenoh services as separate processes on loopback, driven only through Zenoh.
 
 The client here uses plain ``zenoh`` and ``json`` (see ``zenoh_client.py``); the in-process
-reference comes from ``pushlab walk --json`` in a subprocess.
+reference is what ``pushlab walk --json`` prints, run in this process (tests/helpers/walk_reference.py).
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ import time
 import pytest
 import zenoh
 from zenoh_client import Collector, Stack, client_config, query, wait_token, walk_in_process
+
+from tests.helpers.walk_reference import walk_json
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -33,7 +35,7 @@ WALK_FIELDS = {"fell", "steps_completed", "sim_time_s", "wall_time_s", "distance
 
 @pytest.fixture(scope="module")
 def reference() -> dict:
-    return walk_in_process(*PUSHED_ARGS)
+    return walk_json(*PUSHED_ARGS)
 
 
 @pytest.fixture(scope="module")
@@ -262,7 +264,7 @@ def test_each_sensor_profile_gives_the_in_process_trajectory_and_seeds_draw_othe
     _, session, col = stack
     hashes = {}
     for sensors, seed in (("realistic", 4), ("realistic", 5), ("ideal", 4)):
-        ref = walk_in_process("--steps", "2", "--seed", str(seed), "--sensors", sensors)
+        ref = walk_json("--steps", "2", "--seed", str(seed), "--sensors", sensors)
         ep = start(session, R, {"gait": "normal", "steps": 2, "seed": seed, "sensors": sensors})
         summary = episode_of(col, R, ep)
         assert summary["sensors"] == ref["sensors"] == sensors and summary["end_reason"] == "done"
@@ -298,11 +300,11 @@ def test_the_sim_workers_sensors_option_is_the_default_of_its_episodes(tmp_path)
 
 def test_walk_via_zenoh_cli_gives_the_in_process_episode():
     via = walk_in_process("--steps", "2", "--seed", "3", "--push", "low@0.8", "--via-zenoh")
-    ref = walk_in_process("--steps", "2", "--seed", "3", "--push", "low@0.8")
+    ref = walk_json("--steps", "2", "--seed", "3", "--push", "low@0.8")
     assert via["trajectory_sha256"] == ref["trajectory_sha256"] and via["sensors"] == "realistic"
     ideal = walk_in_process("--steps", "2", "--seed", "3", "--sensors", "ideal", "--via-zenoh")
     assert ideal["sensors"] == "ideal"
-    assert ideal["trajectory_sha256"] == walk_in_process("--steps", "2", "--seed", "3", "--sensors", "ideal")[
+    assert ideal["trajectory_sha256"] == walk_json("--steps", "2", "--seed", "3", "--sensors", "ideal")[
         "trajectory_sha256"]
     assert via["clock"] == "lockstep" and via["end_reason"] in ("done", "fell") and "schema" not in via
 
