@@ -9,6 +9,8 @@ module only, so code names the member instead.
 from __future__ import annotations
 
 import ast
+import functools
+from collections import defaultdict
 from pathlib import Path
 
 import pytest
@@ -23,9 +25,21 @@ MAX_CLASS_LINES = 250
 WORDS = {str(w) for w in (*StrategySet, *Region, *PushLevel, *Clock)} - {"none", "ankle"}
 
 
-def _trees():
-    for path in SOURCES:
-        yield path.relative_to(ROOT), ast.parse(path.read_text(), str(path))
+@functools.cache
+def _trees() -> tuple[tuple[Path, ast.Module], ...]:
+    """Every source, parsed once for the whole module."""
+    return tuple((path.relative_to(ROOT), ast.parse(path.read_text(), str(path))) for path in SOURCES)
+
+
+@functools.cache
+def _string_literals() -> dict[str, frozenset[str]]:
+    """Each string literal written in the sources -> the modules that write it."""
+    where: dict[str, set[str]] = defaultdict(set)
+    for rel, tree in _trees():
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                where[node.value].add(str(rel))
+    return {value: frozenset(modules) for value, modules in where.items()}
 
 
 def _spans(kind):
@@ -51,9 +65,4 @@ def test_no_class_is_longer_than_two_hundred_fifty_lines():
 
 @pytest.mark.parametrize("word", sorted(WORDS))
 def test_each_vocabulary_word_is_written_in_one_module(word):
-    where = set()
-    for rel, tree in _trees():
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Constant) and node.value == word:
-                where.add(str(rel))
-    assert where == {"shared/pushlab/vocabulary.py"}
+    assert _string_literals().get(word) == {"shared/pushlab/vocabulary.py"}
