@@ -29,9 +29,11 @@ LEVELS = ("low", "high")
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory) -> dict:
     root = tmp_path_factory.mktemp("demo")
+    # the dataset in the generating process (--workers 1): the pool is tested in
+    # tests/integration/test_dataset_runners.py, here its workers would only add their start-up
     argv = [sys.executable, "-m", "pushlab.cli", "demo", "--levels", ",".join(LEVELS), "--no-crouch",
             "--steps", "4", "--out", str(root / "recordings"), "--models", str(root / "models"),
-            "--dataset", str(root / "dataset"), "--train-trials", "16", "--json"]
+            "--dataset", str(root / "dataset"), "--train-trials", "16", "--workers", "1", "--json"]
     p = subprocess.run(argv, capture_output=True, text=True, timeout=220, cwd=root,
                        env={**os.environ, "PYTHONUNBUFFERED": "1"})
     assert p.returncode == 0, p.stderr[-3000:]
