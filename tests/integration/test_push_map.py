@@ -23,8 +23,9 @@ from pushlab.vocabulary import StrategySet, Support
 
 STRATEGIES = StrategySet.ANKLE_HIP_STEP
 #: (push time s, direction deg, impulse N s, strategies) near the edge of the normal gait: two recovered,
-#: a fall, and a late fall (the bare gait walks on for 3 steps after the push, then falls).
-PUSHES = ((2.0, 45.0, 12.0, STRATEGIES), (2.2, 180.0, 8.0, STRATEGIES), (2.4, 90.0, 7.2, STRATEGIES),
+#: a fall (outward at the end of double support: past the cross-over's 8.5 N s there), and a late fall
+#: (the bare gait walks on for 3 steps after the push, then falls).
+PUSHES = ((2.0, 45.0, 12.0, STRATEGIES), (2.2, 180.0, 8.0, STRATEGIES), (2.4, 90.0, 9.5, STRATEGIES),
           (2.0, 0.0, 15.8, StrategySet.NONE))
 #: The tiny map: its cells walk 6 footsteps and pass after 2 more; a 0.1 m/s search; the max and 1.3 x it.
 TINY = ["--gait", "normal", "--steps", "6", "--steps-after", "2", "--tolerance", "0.1", "--edge-factors", "1,1.3"]
