@@ -20,6 +20,17 @@ FINAL_SHIFT_S = 0.6  # double support that brings the ZMP back between the feet
 STAND_AFTER_S = 1.0  # standing still at the end
 
 
+class SwingPath:
+    """How a swing sole moves between its footholds (x along the walk, y across it):
+    ``STRAIGHT`` both axes together; ``FORWARD_FIRST`` along the walk first, then across (a
+    cross-over in front of the stance leg: the sole is past the stance sole before it crosses
+    its line); ``ACROSS_FIRST`` across first, then along (the step that uncrosses the legs)."""
+
+    STRAIGHT = "straight"
+    FORWARD_FIRST = "forward_first"
+    ACROSS_FIRST = "across_first"
+
+
 @dataclass
 class Phase:
     kind: str  # "double" | "single"
@@ -33,7 +44,7 @@ class Phase:
     recovery: bool = False  # a step inserted by the step strategy
     swing_z0: float = 0.0  # height of the swing sole when the phase starts (a re-planned swing)
     lift: float | None = None  # swing apex, m (None: the gait's, or a capture step's)
-    path: str = "straight"  # SwingPath: how the swing sole goes around the stance leg
+    path: str = SwingPath.STRAIGHT  # how the swing sole goes around the stance leg
 
     @property
     def duration(self) -> float:
@@ -189,17 +200,6 @@ def append_pause_and_walk(
     first_swing = "right"
     phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[other(first_swing)].copy()))
     return append_steps(phases, gait, speed, t + FIRST_SHIFT_S, feet, first_swing, steps)
-
-
-class SwingPath:
-    """How a swing sole moves between its footholds (x along the walk, y across it):
-    ``STRAIGHT`` both axes together; ``FORWARD_FIRST`` along the walk first, then across (a
-    cross-over in front of the stance leg: the sole is past the stance sole before it crosses
-    its line); ``ACROSS_FIRST`` across first, then along (the step that uncrosses the legs)."""
-
-    STRAIGHT = "straight"
-    FORWARD_FIRST = "forward_first"
-    ACROSS_FIRST = "across_first"
 
 
 #: Of a FORWARD_FIRST / ACROSS_FIRST swing: the leading axis arrives at this fraction of the swing,

@@ -73,12 +73,11 @@ def swing_lift(ph: Phase, gait: Gait) -> float:
 
 
 def capture_step_target(desired: np.ndarray, stance: np.ndarray, swing_leg: str, cross: bool = False) -> np.ndarray:
-    """The desired foothold limited to the leg's reach. One wanted more than ``CROSS_TRIGGER_M``
-    inside ``MIN_LATERAL_GAP_M`` (a push toward the stance side), when ``cross`` (the push is mostly
-    sideways: ``sideways``), becomes a step in front of the
-    stance sole, at least ``CROSS_FORWARD_M`` ahead of it (the soles and shanks clear), up to a
-    cross-over ``CROSS_MAX_M`` past its centre; otherwise the swing sole keeps the gap to its own
-    side."""
+    """The desired foothold limited to the leg's reach. With ``cross`` (a push mostly sideways,
+    ``sideways``), one wanted more than ``CROSS_TRIGGER_M`` inside ``MIN_LATERAL_GAP_M`` becomes a
+    step in front of the stance sole, at least ``CROSS_FORWARD_M`` ahead of it (the soles and
+    shanks clear), up to a cross-over ``CROSS_MAX_M`` past its centre; otherwise the swing sole
+    keeps the gap to its own side."""
     side = 1.0 if swing_leg == "left" else -1.0
     dx = min(MAX_STEP_LENGTH_M, max(-BACK_REACH * MAX_STEP_LENGTH_M, float(desired[0] - stance[0])))
     want = side * float(desired[1] - stance[1])
@@ -205,7 +204,7 @@ def capture_swing(plan: FootstepPlan, i: int, t: float, feet: dict[str, np.ndarr
     """
     nxt = next((p for p in plan.phases[i:] if p.kind == "single"), None)
     push_side = "left" if xi_err[1] > 0 else "right"
-    outward = nxt is not None and abs(xi_err[1]) > abs(xi_err[0]) and nxt.stance == push_side
+    outward = nxt is not None and sideways(xi_err) and nxt.stance == push_side
     if nxt is None or outward:
         swing = push_side
         side = 1.0 if swing == "left" else -1.0
