@@ -72,6 +72,20 @@ def latest_status(col: Collector, role: str, since: float, instance: str | None 
                         and (instance is None or m.obj.get("instance") == instance), 10, f"{role} status").obj
 
 
+def status_counting(col: Collector, role: str, since: float, key: str, reason: str, at_least: int,
+                    instance: str | None = None) -> dict:
+    """The first status of ``role`` published after ``since`` that counts ``at_least`` drops of
+    ``key`` for ``reason``: what was sent just before a status may still be in flight then."""
+    def enough(m) -> bool:
+        if m.key != f"pushlab/{R}/status" or m.obj.get("role") != role or m.wall <= since:
+            return False
+        if instance is not None and m.obj.get("instance") != instance:
+            return False
+        return m.obj.get("dropped", {}).get("by_key", {}).get(key, {}).get(reason, 0) >= at_least
+
+    return col.wait_for(enough, 10, f"a {role} status counting {at_least} {reason} drops of {key}").obj
+
+
 class Rogue:
     """A client without the lease: answers each state with a zero-stiffness command, republishes a
     zero-stiffness copy of every real command, and forges states (seq 1e9; four fake episodes)."""
@@ -142,14 +156,13 @@ def test_a_rogue_without_the_lease_changes_nothing(stack, reference):
     assert summary["end_reason"] == "done" and summary["fell"] is False and summary["segments"] == 1
     assert rogue.sent["command"] > 200 and rogue.sent["state"] > 50, rogue.sent
     # every command the sim took was the holder's: sealed, and never a zero-stiffness one
-    sim = latest_status(col, "sim", time.monotonic())
+    done = time.monotonic()
+    sim = status_counting(col, "sim", done, f"pushlab/{R}/command", "bad_mac", rogue.sent["command"])  # every one
     cmd_drops = sim["dropped"]["by_key"][f"pushlab/{R}/command"]
-    assert cmd_drops["bad_mac"] >= rogue.sent["command"], (cmd_drops, rogue.sent)
     holder = sim["lease"]["holder"]
     assert sim["lease"]["claimed"] is True and sim["controllers"] == 2  # ctl-a holds it, ctl-b stands by
-    ctl = latest_status(col, "controller", time.monotonic(), holder)
+    ctl = status_counting(col, "controller", done, f"pushlab/{R}/state", "bad_mac", rogue.sent["state"], holder)
     state_drops = ctl["dropped"]["by_key"][f"pushlab/{R}/state"]
-    assert state_drops["bad_mac"] >= rogue.sent["state"], (state_drops, rogue.sent)
     assert ctl["cores_built"] == built_before + 1  # no core for a forged or fake episode
     # the standby reads no state (it has no key): it answers none and counts what it could not read
     now = time.monotonic()
