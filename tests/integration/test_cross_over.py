@@ -26,7 +26,7 @@ def pushed_outward():
 
 
 def _poses(log):
-    """(model, data, per-tick callback) replaying the logged ground truth pose by pose."""
+    """(tick, model, data) for each tick, the data posed at the logged ground truth."""
     m = robot.load_model()
     d = mujoco.MjData(m)
     q, base, quat = (np.asarray(log[k], dtype=float) for k in ("q", "base_pos", "base_quat"))

@@ -92,7 +92,7 @@ EARLY_TOUCHDOWN_MIN_STEP_M = 0.06
 HIP_TORQUE_USE = 0.9
 #: The swing sole centre stays this far to its own side of the stance sole centre, m.
 MIN_LATERAL_GAP_M = 0.13
-#: A capture step wanted this far past MIN_LATERAL_GAP_M toward the stance side crosses over in
+#: A capture step (of a mostly sideways push) wanted more than this inside MIN_LATERAL_GAP_M steps in
 #: front of the stance sole instead, m ...
 CROSS_TRIGGER_M = 0.02
 #: ... at least this far ahead of the stance sole centre (sole length 0.24 m: the soles and the
@@ -102,5 +102,5 @@ CROSS_FORWARD_M = 0.26
 CROSS_MAX_M = 0.06
 #: A cross-over keeps the legs (thighs, shanks, soles) this far apart along its swing, m ...
 LEG_CLEARANCE_M = 0.01
-#: ... moved back toward its own side this much at a time until it does, m.
+#: ... moved back toward its own side on a grid of this step (bisected) until it does, m.
 CLEARANCE_STEP_M = 0.01
