@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from pushlab.transport.scheduling import add_scheduling_args, apply_from_args
+from pushlab.transport.scheduling import add_scheduling_args, apply_from_args, freeze_loaded
 from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
 from pushlab.vocabulary import STRATEGY_SET_NAMES
 
@@ -56,4 +56,5 @@ def _serve(args: argparse.Namespace) -> int:
 
     if args.strategies is not None:
         factory = with_strategies(factory, args.strategies)
+    freeze_loaded()  # what is loaded by now is never scanned again: full collections of about 1 ms
     return serve(ZenohOptions.from_args(args), robots, None, factory)

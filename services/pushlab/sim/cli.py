@@ -6,7 +6,7 @@ import argparse
 
 from pushlab.sim.timing import Timing
 from pushlab.transport import keys
-from pushlab.transport.scheduling import add_scheduling_args, apply_from_args
+from pushlab.transport.scheduling import add_scheduling_args, apply_from_args, freeze_loaded
 from pushlab.transport.zenoh_config import add_zenoh_args, robot_id
 from pushlab.vocabulary import SensorProfile
 
@@ -46,5 +46,6 @@ def _serve(args: argparse.Namespace) -> int:
     timing = Timing(lockstep_timeout_s=args.lockstep_timeout, degrade_after_misses=args.deadline_misses,
                     give_up_s=args.give_up)
     robot = keys.check_robot_id(args.robot)
+    freeze_loaded()  # what is loaded by now (the episode's code came with serve) is never scanned again
     return serve(ZenohOptions.from_args(args), robot, None, timing, args.bodies_hz, args.telemetry_drop,
                  SensorProfile(args.sensors))

@@ -3,11 +3,16 @@
 Shared by the in-process runner and the sim worker, so an episode gives the same log and the same
 ``trajectory_sha256`` either way.
 
-Hot path (every tick): ``EpisodeLogger.record`` appends the row's values to the columns and
+Hot path (every tick): ``EpisodeLogger.record`` appends the row's values as one tuple and
 nothing else. The measurement's columns (margins, region, capture point: nothing a controller
 reads) are taken from each row's measurement when the log is read (``World.measure`` defers its
 polygons until then), and the hash covers the rows hashed so far when ``trajectory_sha256`` is
 read: the same bytes in the same order as hashing each row as it came.
+
+A row is a tuple of floats, ints, plain strings and tuples of floats, which the garbage collector
+stops tracking: an episode keeps one row per tick until its end. Kept as lists and objects, each
+full collection scanned them all (pauses of 60-150 ms in a 60 s walk: late commands in a
+realtime loop); now the log adds two references a tick to a collection's scan.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from pushlab.config import GRAVITY
 from pushlab.episode.config import EpisodeConfig
 from pushlab.state import JointCommand, SensorReadings
 from pushlab.vocabulary import RECOVERY_STRATEGIES, Strategy, StrategySet, Support
-from pushlab.world.measurement import DeferredMeasurement, ZmpMeasurement
+from pushlab.world.measurement import DeferredMeasurement, Margins, ZmpMeasurement
 from pushlab.world.truth import GroundTruth
 
 #: The ground-truth fields the trajectory hash covers, in this order, as float64 bytes.
@@ -35,13 +40,13 @@ _NAN2 = (math.nan, math.nan)
 _NAN3 = (math.nan, math.nan, math.nan)
 
 
-def _capture_point(cmd: JointCommand | None) -> list[float]:
+def _capture_point(cmd: JointCommand | None) -> tuple[float, float]:
     """The capture point of the controller's estimate, ``c + c' / omega`` with ``omega = sqrt(g / z)``."""
     if cmd is None:
-        return list(_NAN2)
+        return _NAN2
     (x, y, z), (vx, vy, _) = cmd.est_com, cmd.est_com_vel
     w = math.sqrt(GRAVITY / z) if z > 0.0 else math.inf
-    return [x + vx / w, y + vy / w]
+    return (x + vx / w, y + vy / w)
 
 
 def _nan_if_none(x: float | None) -> float:
@@ -61,25 +66,25 @@ class LogRow:
     """
 
     t: float
-    q: list[float]
-    qd: list[float]
-    base_pos: list[float]
-    base_quat: list[float]
-    com: list[float]
-    com_vel: list[float]
-    accel: list[float]
-    gyro: list[float]
-    foot_force: list[float]
-    zmp: list[float]
-    enc_q: list[float]
-    enc_qd: list[float]
-    est_com: list[float]
-    est_com_vel: list[float]
-    est_zmp: list[float]
-    est_foot_force: list[float]
-    est_capture_point: list[float]
-    zmp_ref: list[float]
-    capture_point: list[float]
+    q: tuple[float, ...]
+    qd: tuple[float, ...]
+    base_pos: tuple[float, ...]
+    base_quat: tuple[float, ...]
+    com: tuple[float, ...]
+    com_vel: tuple[float, ...]
+    accel: tuple[float, ...]
+    gyro: tuple[float, ...]
+    foot_force: tuple[float, ...]
+    zmp: tuple[float, ...]
+    enc_q: tuple[float, ...]
+    enc_qd: tuple[float, ...]
+    est_com: tuple[float, ...]
+    est_com_vel: tuple[float, ...]
+    est_zmp: tuple[float, ...]
+    est_foot_force: tuple[float, ...]
+    est_capture_point: tuple[float, ...]
+    zmp_ref: tuple[float, ...]
+    capture_point: tuple[float, ...]
     margin: float
     safe_margin: float
     region: str  # Region
@@ -99,20 +104,21 @@ class LogRow:
 
 def _row_values(state: GroundTruth, readings: SensorReadings, cmd: JointCommand | None,
                 answer: JointCommand | None) -> tuple:
-    """The row's values but the measurement's, in ``_DIRECT``'s order (``LogRow``'s field order)."""
+    """The row's values but the measurement's, in ``_DIRECT``'s order (``LogRow``'s field order):
+    vectors as tuples, labels as plain ``str`` (an enum member is tracked by the collector)."""
     return (
-        state.t, state.q, state.qd, state.base_pos, state.base_quat, state.com, state.com_vel,
-        readings.accel[-1], readings.gyro[-1], state.foot_force,
-        state.zmp if state.zmp is not None else list(_NAN2),
-        readings.q, readings.qd,
-        answer.est_com if answer is not None else list(_NAN3),
-        answer.est_com_vel if answer is not None else list(_NAN3),
-        answer.est_zmp if answer is not None and answer.est_zmp is not None else list(_NAN2),
-        answer.est_foot_force if answer is not None else list(_NAN2),
+        state.t, tuple(state.q), tuple(state.qd), tuple(state.base_pos), tuple(state.base_quat), tuple(state.com),
+        tuple(state.com_vel), tuple(readings.accel[-1]), tuple(readings.gyro[-1]), tuple(state.foot_force),
+        tuple(state.zmp) if state.zmp is not None else _NAN2,
+        tuple(readings.q), tuple(readings.qd),
+        tuple(answer.est_com) if answer is not None else _NAN3,
+        tuple(answer.est_com_vel) if answer is not None else _NAN3,
+        tuple(answer.est_zmp) if answer is not None and answer.est_zmp is not None else _NAN2,
+        tuple(answer.est_foot_force) if answer is not None else _NAN2,
         _capture_point(answer),
-        cmd.zmp_ref if cmd is not None else list(_NAN2),
-        cmd.strategy if cmd is not None else NO_STRATEGY,
-        cmd.support if cmd is not None else Support.DOUBLE,
+        tuple(cmd.zmp_ref) if cmd is not None else _NAN2,
+        str(cmd.strategy if cmd is not None else NO_STRATEGY),
+        str(cmd.support if cmd is not None else Support.DOUBLE),
         cmd.steps_completed if cmd is not None else 0,
         cmd.recovery_steps if cmd is not None else 0,
     )
@@ -122,11 +128,25 @@ def _measurement_values(meas: ZmpMeasurement | DeferredMeasurement) -> tuple:
     """The measurement's values of a row (``_MEASURED``'s order); of a deferred one, only these
     are computed (``DeferredMeasurement.margins``)."""
     if isinstance(meas, DeferredMeasurement):
-        cp, margin, safe_margin, region, cp_margin = meas.margins()
-    else:
-        cp, margin, safe_margin, region, cp_margin = (meas.capture_point, meas.margin, meas.safe_margin, meas.region,
-                                                      meas.cp_margin)
-    return cp, _nan_if_none(margin), _nan_if_none(safe_margin), region, _nan_if_none(cp_margin)
+        return _log_margins(meas.margins())
+    return _log_margins((meas.capture_point, meas.margin, meas.safe_margin, meas.region, meas.cp_margin))
+
+
+def _log_margins(m: Margins) -> tuple:
+    cp, margin, safe_margin, region, cp_margin = m
+    return tuple(cp), _nan_if_none(margin), _nan_if_none(safe_margin), str(region), _nan_if_none(cp_margin)
+
+
+def _pending_entry(meas: ZmpMeasurement | DeferredMeasurement) -> tuple:
+    """What the log keeps of a row's measurement until the log is read: ``(True, *packed)`` for a
+    deferred one not yet resolved (``DeferredMeasurement.packed_inputs``), else ``(False, *values)``."""
+    packed = meas.packed_inputs() if isinstance(meas, DeferredMeasurement) else None
+    return (True, *packed) if packed is not None else (False, *_measurement_values(meas))
+
+
+def _measured_values(entry: tuple) -> tuple:
+    """The measurement's values of a ``_pending_entry``."""
+    return _log_margins(DeferredMeasurement.margins_of_packed(entry[1:])) if entry[0] else entry[1:]
 
 
 #: The log's columns (``LogRow``'s fields, in order) and the numpy dtype of each column.
@@ -136,6 +156,7 @@ COLUMN_DTYPES: dict[str, type] = {k: _ROW_TYPES[k] if _ROW_TYPES[k] in (str, int
 #: The columns taken from a row's measurement, and the others.
 _MEASURED: tuple[str, ...] = ("capture_point", "margin", "safe_margin", "region", "cp_margin")
 _DIRECT: tuple[str, ...] = tuple(k for k in LOG_COLUMNS if k not in _MEASURED)
+_HASHED_INDEX: tuple[int, ...] = tuple(_DIRECT.index(k) for k in HASHED_FIELDS)
 
 
 class EpisodeLogger:
@@ -143,62 +164,64 @@ class EpisodeLogger:
 
     def __init__(self, cfg: EpisodeConfig):
         self.cfg = cfg
-        self._rows: dict[str, list] = {k: [] for k in LOG_COLUMNS}
-        self._direct = [self._rows[k] for k in _DIRECT]
-        self._measured = [self._rows[k] for k in _MEASURED]
-        self._pending: list[ZmpMeasurement] = []  # the measurements of the rows not yet in _measured
+        self._rows: list[tuple] = []  # each row's _row_values
+        self._measured: list[tuple] = []  # the _measurement_values of the first rows
+        self._pending: list[tuple] = []  # the _pending_entry of the rows after those
         self._hash = hashlib.sha256()
         self._hashed = 0  # rows in the hash
         self._converted: tuple[int, dict[str, np.ndarray]] | None = None  # (rows, their arrays), see _arrays
 
     def record(self, state: GroundTruth, readings: SensorReadings, cmd: JointCommand | None, meas: ZmpMeasurement,
                answer: JointCommand | None = None) -> None:
-        for column, value in zip(self._direct, _row_values(state, readings, cmd, answer), strict=True):
-            column.append(value)
-        self._pending.append(meas)
+        self._rows.append(_row_values(state, readings, cmd, answer))
+        self._pending.append(_pending_entry(meas))
 
-    @property
-    def rows(self) -> dict[str, list]:
-        """The columns (``LOG_COLUMNS``), one value per recorded row."""
-        for meas in self._pending:
-            for column, value in zip(self._measured, _measurement_values(meas), strict=True):
-                column.append(value)
+    def measure_pending(self) -> None:
+        """Compute the measurement columns of the rows recorded since the last call (or read)."""
+        self._measured.extend(map(_measured_values, self._pending))
         self._pending.clear()
-        return self._rows
+
+    def __len__(self) -> int:
+        """The rows recorded."""
+        return len(self._rows)
 
     @property
     def trajectory_sha256(self) -> str:
         """SHA-256 of each row's ``HASHED_FIELDS`` as float64 bytes, row after row."""
-        rows, start = self._rows, self._hashed
-        n = len(rows["t"]) - start
-        if n:
+        start = self._hashed
+        rows = self._rows[start:]
+        if rows:
+            columns = [[r[i] for r in rows] for i in _HASHED_INDEX]
             try:
-                block = np.concatenate([np.asarray(rows[k][start:], dtype=np.float64).reshape(n, -1)
-                                        for k in HASHED_FIELDS], axis=1)
+                block = np.concatenate([np.asarray(c, dtype=np.float64).reshape(len(rows), -1) for c in columns],
+                                       axis=1)
                 self._hash.update(block.tobytes())
             except ValueError:  # a field whose length changes between rows: row by row
-                for i in range(start, start + n):
-                    for k in HASHED_FIELDS:
-                        self._hash.update(np.asarray(rows[k][i], dtype=np.float64).tobytes())
-            self._hashed += n
+                for j in range(len(rows)):
+                    for c in columns:
+                        self._hash.update(np.asarray(c[j], dtype=np.float64).tobytes())
+            self._hashed += len(rows)
         return self._hash.hexdigest()
 
     def log(self) -> dict[str, np.ndarray]:
-        """The columns as arrays: str columns as numpy strings, int columns as ints, the rest floats
-        (the caller's own copies)."""
+        """The columns (``LOG_COLUMNS``) as arrays: str columns as numpy strings, int columns as ints,
+        the rest floats, a vector column one row per tick (the caller's own copies)."""
         return {k: v.copy() for k, v in self._arrays().items()}
 
     def _arrays(self) -> dict[str, np.ndarray]:
         """The columns as arrays, converted once per number of rows (the summary and ``log()``
-        read the same ones: converting 5,000 rows of lists costs about 30 ms)."""
-        rows = self.rows
-        n = len(rows["t"])
+        read the same ones: converting 5,000 rows costs about 30 ms)."""
+        self.measure_pending()
+        n = len(self._rows)
         if self._converted is not None and self._converted[0] == n:
             return self._converted[1]
+        columns = dict(zip(_DIRECT, zip(*self._rows, strict=True) if n else [()] * len(_DIRECT), strict=True))
+        columns.update(zip(_MEASURED, zip(*self._measured, strict=True) if n else [()] * len(_MEASURED), strict=True))
         out = {}
-        for k, v in rows.items():
+        for k in LOG_COLUMNS:
             dtype = COLUMN_DTYPES[k]
-            out[k] = np.asarray(v, dtype=object).astype(str) if dtype is str else np.asarray(v, dtype=float)
+            out[k] = np.asarray(columns[k], dtype=object).astype(str) if dtype is str else np.asarray(columns[k],
+                                                                                                     dtype=float)
             if dtype is int:
                 out[k] = out[k].astype(int)
         self._converted = (n, out)

@@ -177,7 +177,7 @@ class EpisodeSim:
 
     def summary(self, extra: dict | None = None) -> dict:
         self.flush()
-        self.logger.rows  # the deferred measurement columns, computed now: inside the wall time  # noqa: B018
+        self.logger.measure_pending()  # the deferred measurement columns, computed now: inside the wall time
         wall = 0.0 if self.wall_start is None else time.perf_counter() - self.wall_start
         extra = {"estimation": self.estimation.summary(), **(extra or {})}
         return self.logger.summary(self.world.pushes, self.fell, wall, extra)

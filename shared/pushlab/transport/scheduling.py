@@ -5,10 +5,13 @@
 own threads (which carry the samples) inherit it. Under SCHED_FIFO the loop never spins
 (``zenoh_loop.set_default_wait``): a spinning FIFO task would keep every ordinary task, the
 router's threads included, off its core; it naps in steps of ``NAP_MIN_S`` (50 us) while traffic
-is recent, and each wake-up is prompt because a FIFO task preempts ordinary ones; the objects
-loaded by then are frozen out of the garbage collector's scans (``gc.freeze``). Needs
+is recent, and each wake-up is prompt because a FIFO task preempts ordinary ones. Needs
 CAP_SYS_NICE (root, or ``ulimit -r``); without it the service refuses to start with the reason.
 Linux only.
+
+Under any scheduler, a sim or controller service freezes what it has loaded out of the garbage
+collector's scans just before it says it is ready (``freeze_loaded``): a full collection then
+scans only what the episodes made (about 1 ms, against 20-40 ms with the modules' objects).
 """
 
 from __future__ import annotations
@@ -84,8 +87,13 @@ class Scheduling:
             raise OSError(f"cannot schedule on CPUs {self.cpus}: {exc}") from None
         if self.priority:
             zenoh_loop.set_default_wait(0.0, zenoh_loop.NAP_MIN_S)
-            gc.freeze()  # what is loaded by now is never scanned again: shorter full collections
 
+
+def freeze_loaded() -> None:
+    """Move every object alive now (modules, the model, the core) out of the collector's scans
+    for good: a service calls it once its code and data are loaded, before it says it is ready."""
+    gc.collect()
+    gc.freeze()
 
 
 def apply_from_args(args: argparse.Namespace, service: str) -> Scheduling:
@@ -110,4 +118,5 @@ def add_scheduling_args(parser: argparse.ArgumentParser) -> None:
                    help=f"run on these CPUs only, e.g. 1 or 0-1 (default ${ENV_CPUS} or all)")
 
 
-__all__ = ["ENV_CPUS", "ENV_PRIORITY", "Scheduling", "add_scheduling_args", "apply_from_args", "parse_cpus"]
+__all__ = ["ENV_CPUS", "ENV_PRIORITY", "Scheduling", "add_scheduling_args", "apply_from_args", "freeze_loaded",
+           "parse_cpus"]

@@ -41,7 +41,7 @@ def measure(
     zmp_ref: Sequence[float],
     com: Sequence[float],
     com_vel: Sequence[float],
-    contact: list[bool],
+    contact: Sequence[bool],
     sole_half_length: float,
     sole_half_width: float,
 ) -> ZmpMeasurement:
@@ -60,7 +60,7 @@ def measure(
         capture_point=cp,
         cp_margin=cp_margin,
         com=[float(c) for c in com],
-        contact=contact,
+        contact=list(contact),
     )
 
 
@@ -74,7 +74,7 @@ def margins(
     zmp_ref: Sequence[float],
     com: Sequence[float],
     com_vel: Sequence[float],
-    contact: list[bool],
+    contact: Sequence[bool],
     sole_half_length: float,
     sole_half_width: float,
 ) -> Margins:
@@ -119,6 +119,24 @@ class DeferredMeasurement:
         if v is not None:
             return (v.capture_point, v.margin, v.safe_margin, v.region, v.cp_margin)
         return margins(*self._args)
+
+    def packed_inputs(self) -> tuple | None:
+        """The arguments of ``margins`` while it is not resolved (None once it is), packed for a
+        log that keeps one per tick: numbers and tuples of numbers in one tuple (the soles as
+        ``n, x, y, z, yaw, ...``). The collector stops tracking a tuple only once it finds its
+        items untracked, one level of nesting per collection: the world's nested soles would
+        reach the oldest generation still tracked. ``margins_of_packed`` takes it."""
+        if self._value is not None:
+            return None
+        soles, *rest = self._args
+        return (len(soles), *[v for pos, yaw in soles for v in (*pos, yaw)], *rest)
+
+    @staticmethod
+    def margins_of_packed(packed: tuple) -> Margins:
+        """``margins`` of the arguments ``packed_inputs`` gave."""
+        n = packed[0]
+        soles = [(packed[1 + 4 * k:4 + 4 * k], packed[4 + 4 * k]) for k in range(n)]
+        return margins(soles, *packed[1 + 4 * n:])
 
     def __getattr__(self, name: str):
         if name.startswith("_"):  # copy, pickle and unset slots: no forwarding (it would recurse)

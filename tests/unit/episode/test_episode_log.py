@@ -3,6 +3,7 @@ trajectory hash, the push outcome, and the summary's sensors and estimation scor
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import math
 from dataclasses import fields
@@ -15,10 +16,10 @@ from pushlab.config import GRAVITY
 from pushlab.episode.config import EpisodeConfig
 from pushlab.episode.estimation import EstimationScore
 from pushlab.episode.log import COLUMN_DTYPES, HASHED_FIELDS, LOG_COLUMNS, EpisodeLogger, LogRow
-from pushlab.episode.runner import run_episode
+from pushlab.episode.runner import make_world, run_episode
 from pushlab.state import JointCommand, SensorReadings
 from pushlab.vocabulary import Region, SensorProfile, Strategy, StrategySet, Support
-from pushlab.world.measurement import ZmpMeasurement
+from pushlab.world.measurement import DeferredMeasurement, ZmpMeasurement, margins
 from pushlab.world.truth import GroundTruth
 
 N = robot.NUM_JOINTS
@@ -64,7 +65,7 @@ def test_the_row_is_the_one_list_of_columns():
     assert {"enc_q", "enc_qd", "est_com", "est_com_vel", "est_zmp", "est_foot_force", "est_capture_point"} <= set(
         LOG_COLUMNS)
     logger = EpisodeLogger(EpisodeConfig())
-    assert tuple(logger.rows) == LOG_COLUMNS
+    assert tuple(logger.log()) == LOG_COLUMNS and len(logger) == 0
     logger.record(state(0), readings(0), None, meas())
     assert tuple(logger.log()) == LOG_COLUMNS
     assert {k for k, t in COLUMN_DTYPES.items() if t is str} == {"region", "strategy", "support"}
@@ -129,7 +130,7 @@ def test_the_measured_columns_come_from_each_rows_measurement_when_the_log_is_re
     assert log["margin"][0] == 0.03 and math.isnan(log["margin"][1]) and log["margin"][2] == -0.01
     assert list(log["region"]) == [Region.COG_PATH, Region.OUTSIDE, Region.COG_PATH]
     logger.record(state(3), readings(3), None, meas(margin=0.04), None)
-    assert len(logger.rows["margin"]) == 4 and logger.log()["margin"][3] == 0.04
+    assert len(logger) == 4 and len(logger.log()["margin"]) == 4 and logger.log()["margin"][3] == 0.04
 
 
 def test_a_push_outcome_is_the_strongest_strategy_and_the_capture_steps_after_it():
@@ -151,16 +152,50 @@ def test_a_push_outcome_is_the_strongest_strategy_and_the_capture_steps_after_it
 def test_a_row_keeps_the_truth_the_readings_and_the_estimate_apart():
     truth, read, answer = state(3), readings(3), command(4)
     row = LogRow.of(truth, read, command(3), meas(), answer)
-    assert (row.q, row.com, row.zmp, row.foot_force) == (truth.q, truth.com, truth.zmp, truth.foot_force)
-    assert row.enc_q == read.q and row.enc_q != row.q and row.enc_qd == read.qd
-    assert row.accel == read.accel[-1] and row.gyro == read.gyro[-1]  # the newest IMU sample
-    assert (row.est_com, row.est_com_vel) == (answer.est_com, answer.est_com_vel)
-    assert (row.est_zmp, row.est_foot_force) == (answer.est_zmp, answer.est_foot_force)
+    t = tuple  # a row's vectors are tuples (see test_the_log_holds_nothing_the_garbage_collector_scans)
+    assert (row.q, row.com, row.zmp, row.foot_force) == (t(truth.q), t(truth.com), t(truth.zmp), t(truth.foot_force))
+    assert row.enc_q == t(read.q) and row.enc_q != row.q and row.enc_qd == t(read.qd)
+    assert row.accel == t(read.accel[-1]) and row.gyro == t(read.gyro[-1])  # the newest IMU sample
+    assert (row.est_com, row.est_com_vel) == (t(answer.est_com), t(answer.est_com_vel))
+    assert (row.est_zmp, row.est_foot_force) == (t(answer.est_zmp), t(answer.est_foot_force))
     (x, y, z), (vx, vy, _) = answer.est_com, answer.est_com_vel
     omega = math.sqrt(GRAVITY / z)
     assert row.est_capture_point == pytest.approx([x + vx / omega, y + vy / omega])  # of the estimate
     no_zmp = LogRow.of(truth, read, command(3), meas(), command(4, est_zmp=None))
     assert all(math.isnan(v) for v in no_zmp.est_zmp)  # no loaded sole: no estimated ZMP
+
+
+def test_the_log_holds_nothing_the_garbage_collector_scans():
+    """An episode keeps a row and a deferred measurement per tick until it ends. Both are tuples of
+    numbers, strings and tuples of numbers, which two young collections stop tracking, so a full
+    collection does not scan a long episode's log (as lists and objects it did: pauses of 60-150
+    ms in a 60 s walk, late commands in a realtime loop)."""
+    world, sensed = make_world(EpisodeConfig())
+    logger = EpisodeLogger(EpisodeConfig())
+    gc.disable()  # all of the log in the youngest generation, then one collection of each young one
+    try:
+        for k in range(20):
+            measured = world.measure()
+            assert measured.packed_inputs() is not None  # deferred: its polygons are computed when the log is read
+            logger.record(world.truth(), sensed, command(k) if k else None, measured, command(k + 1))
+        logger.record(world.truth(), sensed, command(20), meas(), None)  # a measurement already computed
+    finally:
+        gc.enable()
+    gc.collect(0)
+    gc.collect(1)
+    kept = [*logger._rows, *logger._pending]
+    assert len(kept) == 42 and not any(gc.is_tracked(x) for x in kept)
+    assert logger.log()["region"][0] == world.measure().region and logger.log()["margin"][-1] == 0.02
+
+
+def test_a_packed_deferred_measurement_gives_the_same_margins():
+    world, _ = make_world(EpisodeConfig())
+    measured = world.measure()
+    soles, *rest = measured._args
+    for kept in (soles, soles[:1]):  # double and single support
+        one = DeferredMeasurement(kept, *rest)
+        assert DeferredMeasurement.margins_of_packed(one.packed_inputs()) == one.margins() == margins(kept, *rest)
+    assert measured.packed_inputs() is not None and measured.region and measured.packed_inputs() is None  # resolved
 
 
 def test_the_trajectory_hash_is_the_ground_truths_alone():
