@@ -12,7 +12,10 @@ clock (``pushlab.sim.local.run_via_zenoh``):
   ``PUSHLAB_RT_PRIORITY``; their loops nap instead of spinning, ``pushlab.transport.scheduling``).
 
 A deadline miss is a command that had not arrived 0.8 of a period after its state was sent (the
-sim then holds the previous command). No timing is asserted anywhere; this only measures.
+sim then holds the previous command). Each run also reports the time the hypervisor took the
+virtual CPUs away (``steal_ms``, ``steal_bursts`` of 50 ms or more: ``machine.StealWatch``): a
+vCPU taken for 100 ms stalls a SCHED_FIFO loop as much as any other. No timing is asserted
+anywhere; this only measures.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from pushlab.numerics import pin_numeric_paths
 pin_numeric_paths()
 
 from tests.bench.bench_zenoh import _machine  # noqa: E402
+from tests.bench.machine import StealWatch  # noqa: E402
 
 RT_PRIORITY = 50
 SCHEDULERS = ("ordinary", "fifo")
@@ -77,7 +81,8 @@ def one_run(seconds: float, hz: int, load: str, scheduler: str) -> dict:
         try:
             if sweep is not None:
                 time.sleep(3.0)  # its workers are busy before the walk starts
-            s = run_via_zenoh(cfg, clock=Clock.REALTIME, timeout_s=seconds * 2 + 30, role_env=role_env)
+            with StealWatch() as steal:
+                s = run_via_zenoh(cfg, clock=Clock.REALTIME, timeout_s=seconds * 2 + 30, role_env=role_env)
         except TimeoutError as exc:  # e.g. a controller slower than the period: degraded, back, degraded, ...
             return {"hz": hz, "load": load, "scheduler": scheduler, "end_reason": "no summary", "error": str(exc)}
         finally:
@@ -89,7 +94,7 @@ def one_run(seconds: float, hz: int, load: str, scheduler: str) -> dict:
         "pushes_recovered": [p.get("recovered") for p in s.get("pushes", [])],
         "deadline_misses": s.get("deadline_misses"), "late_commands": s.get("late_commands"),
         "degraded_events": s.get("degraded_events"), "control_rtt_us": s.get("control_rtt_us"),
-        "transport_rtt_us": s.get("transport_rtt_us"), "sim_tick_us": s.get("tick_us"),
+        "transport_rtt_us": s.get("transport_rtt_us"), "sim_tick_us": s.get("tick_us"), **steal.summary(),
     }
 
 
