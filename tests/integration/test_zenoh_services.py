@@ -30,7 +30,8 @@ TRUTH_FIELDS = {"seq", "t", "q", "qd", "base_pos", "base_quat", "base_linvel", "
 ESTIMATE_FIELDS = {"est_base_pos", "est_base_quat", "est_base_linvel", "est_com", "est_com_vel", "est_zmp",
                    "est_foot_force"}
 WALK_FIELDS = {"fell", "steps_completed", "sim_time_s", "wall_time_s", "distance_m", "zmp_in_support_ratio",
-               "zmp_margin_min_m", "zmp_tracking_rms_m", "pushes", "trajectory_sha256", "sensors", "estimation"}
+               "zmp_margin_min_m", "zmp_tracking_rms_m", "pushes", "trajectory_sha256", "sensors", "estimation",
+               "lateral_offset_m"}
 
 
 @pytest.fixture(scope="module")

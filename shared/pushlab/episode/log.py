@@ -256,6 +256,9 @@ class EpisodeLogger:
             "sim_time_s": float(log["t"][-1]) if len(com) else 0.0,
             "wall_time_s": float(wall_time_s),
             "distance_m": float(np.hypot(*(com[-1, :2] - com[0, :2]))) if len(com) else 0.0,
+            # sideways from the start: the walk goes along +x, so a pushed walk's offset against the
+            # unpushed one's is its drift (pushlab.analysis.drift)
+            "lateral_offset_m": float(com[-1, 1] - com[0, 1]) if len(com) else 0.0,
             "zmp_in_support_ratio": float(np.mean(np.nan_to_num(safe, nan=-1.0) >= 0.0)) if len(safe) else 0.0,
             "zmp_margin_min_m": float(np.nanmin(margin)) if np.any(np.isfinite(margin)) else None,
             "zmp_tracking_rms_m": float(np.sqrt(np.mean(np.sum(err[valid] ** 2, axis=1)))) if valid.any() else None,

@@ -403,6 +403,7 @@ class EpisodeMsg:
     lease: dict | None = None  # the control lease the episode ended under ({holder, epoch, claimed})
     stopped_early: bool | None = None  # ended by an early stop (``EarlyStop``; ``stop_steps`` of the start request)
     robot: str | None = None
+    lateral_offset_m: float | None = None  # the COM's sideways offset from its start at the end (walks go along +x)
 
 
 @dataclass
