@@ -125,13 +125,16 @@ def plan_walk(
 
 
 def append_steps(
-    phases: list[Phase], gait: Gait, speed: float, t: float, feet: dict[str, np.ndarray], swing: str, steps: int
+    phases: list[Phase], gait: Gait, speed: float, t: float, feet: dict[str, np.ndarray], swing: str, steps: int,
+    path_y: float | None = None, return_step: float = 0.0,
 ) -> float:
     """Append ``steps`` steps starting with ``swing`` at time ``t`` from ``feet`` (x, y each).
 
     Each step lands one step length ahead of the stance foot at the gait's step width from it;
     the last lands beside it, then the robot shifts its weight between the feet and stands.
-    Returns the end time. ``feet`` is updated to the final footholds.
+    With ``path_y`` (the walk's original line, y), each step also lands up to ``return_step``
+    further sideways toward that line. Returns the end time. ``feet`` is updated to the final
+    footholds.
     """
     length = gait.step_length(speed)
     t_ss = gait.step_period * (1.0 - gait.double_support_ratio)
@@ -140,7 +143,10 @@ def append_steps(
         stance = other(swing)
         last = i == steps - 1
         side = 1.0 if swing == "left" else -1.0
-        target = np.array([feet[stance][0] + (0.0 if last else length), feet[stance][1] + side * gait.step_width])
+        y = feet[stance][1] + side * gait.step_width
+        if path_y is not None:  # the midline after this step, moved toward the original line
+            y += float(np.clip(path_y - (feet[stance][1] + y) / 2.0, -return_step, return_step))
+        target = np.array([feet[stance][0] + (0.0 if last else length), y])
         phases.append(
             Phase("single", t, t + t_ss, feet[stance].copy(), feet[stance].copy(), stance=stance,
                   swing_from=feet[swing].copy(), swing_to=target.copy())
@@ -171,10 +177,12 @@ CROSSED_GAP_M = 0.12
 
 
 def append_pause_and_walk(
-    phases: list[Phase], gait: Gait, speed: float, t: float, feet: dict[str, np.ndarray], steps: int, pause_s: float
+    phases: list[Phase], gait: Gait, speed: float, t: float, feet: dict[str, np.ndarray], steps: int, pause_s: float,
+    path_y: float | None = None, return_step: float = 0.0,
 ) -> float:
     """After a recovery step: weight onto the front foot, bring the rear foot beside it, stand
-    ``pause_s``, then walk the remaining steps (the closing step counts as one)."""
+    ``pause_s``, then walk the remaining steps (the closing step counts as one), back toward the
+    line ``path_y`` if given (``append_steps``)."""
     front = "left" if feet["left"][0] >= feet["right"][0] else "right"
     rear = other(front)
     t_ss = gait.step_period * (1.0 - gait.double_support_ratio)
@@ -199,7 +207,7 @@ def append_pause_and_walk(
         return t
     first_swing = "right"
     phases.append(Phase("double", t, t + FIRST_SHIFT_S, mid, feet[other(first_swing)].copy()))
-    return append_steps(phases, gait, speed, t + FIRST_SHIFT_S, feet, first_swing, steps)
+    return append_steps(phases, gait, speed, t + FIRST_SHIFT_S, feet, first_swing, steps, path_y, return_step)
 
 
 #: Of a FORWARD_FIRST / ACROSS_FIRST swing: the leading axis arrives at this fraction of the swing,

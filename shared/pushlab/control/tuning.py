@@ -56,6 +56,10 @@ MAX_RECOVERY_STEPS = 4
 RECOVERY_DS_S = 0.45
 #: After a capture step and its double support: stand this long before walking on, s.
 PAUSE_AFTER_STEP_S = 0.5
+#: Walking on after a capture step, each step moves its sole at most this far sideways (beyond
+#: the gait's step width) back toward the walk's original line, m: the feet's midline returns by
+#: as much a step (half of it on the first step).
+PATH_RETURN_STEP_M = 0.04
 #: A capture step lifted from double support on a sole carrying more than this fraction of the
 #: weight waits for a weight transfer of TRANSFER_S first, s.
 TRANSFER_LOAD = 0.3

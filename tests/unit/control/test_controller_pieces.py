@@ -12,6 +12,7 @@ from pushlab import robot
 from pushlab.config import GAITS, GRAVITY
 from pushlab.control.clearance import leg_clearance
 from pushlab.control.footsteps import Phase, SwingPath, append_pause_and_walk, plan_walk, swing_sole
+from pushlab.control.footsteps import other as other_leg
 from pushlab.control.heading import HeadingControl
 from pushlab.control.pattern import WalkPattern
 from pushlab.control.posture import HIP_YAW, LEG_SLICE, LegIK, PostureModel, left_share, stand_pose
@@ -32,6 +33,7 @@ from pushlab.control.tuning import (
     LEG_CLEARANCE_M,
     MAX_RECOVERY_SWING_S,
     MIN_LATERAL_GAP_M,
+    PATH_RETURN_STEP_M,
     PAUSE_AFTER_STEP_S,
     RECOVERY_DS_S,
     TRANSFER_S,
@@ -278,6 +280,46 @@ def test_the_step_after_a_cross_over_uncrosses_the_legs_sideways_first():
     closing = next(p for p in phases if p.kind == "single")
     assert closing.stance == "right" and closing.path == SwingPath.ACROSS_FIRST
     assert closing.swing_to[1] - 0.12 == pytest.approx(GAIT.step_width)
+
+
+def _midlines(phases: list[Phase], feet: dict) -> list[float]:
+    """The feet's midline (y) after each single-support step of a plan, from ``feet`` before it."""
+    feet = {k: v.copy() for k, v in feet.items()}
+    out = []
+    for p in phases:
+        if p.kind == "single":
+            feet[other_leg(p.stance)] = p.swing_to
+            out.append(float(feet["left"][1] + feet["right"][1]) / 2.0)
+    return out
+
+
+def test_walking_on_after_a_capture_step_goes_back_to_the_original_line():
+    """Pushed 0.2 m sideways, the walk returns to its line (y = 0) by at most the return step a
+    step, without overshooting it; without a line it walks on where it landed."""
+    start = {"left": np.array([0.4, 0.29]), "right": np.array([0.4, 0.11])}
+    runs = {}
+    for path_y in (None, 0.0):
+        feet = {k: v.copy() for k, v in start.items()}
+        phases = [Phase("double", 0.0, 0.45, feet["left"], feet["right"])]
+        append_pause_and_walk(phases, GAIT, 0.25, 0.45, feet, 12, PAUSE_AFTER_STEP_S, path_y, PATH_RETURN_STEP_M)
+        runs[path_y] = _midlines(phases, start)
+    assert runs[None] == pytest.approx([0.2] * 12)
+    back = runs[0.0]
+    assert back[-1] == pytest.approx(0.0, abs=1e-9) and all(m >= -1e-9 for m in back)
+    steps = np.diff([0.2, *back])
+    assert np.all(steps <= 1e-9) and np.all(steps >= -PATH_RETURN_STEP_M - 1e-9)
+    assert back[6] == pytest.approx(0.0, abs=1e-9)  # the closing step as it was, 0.02, then 0.04 a step
+
+
+def test_a_capture_steps_replan_walks_back_to_the_line_the_walk_started_on():
+    plan = plan_walk(GAIT, 12, 0.25)
+    i = next(k for k, p in enumerate(plan.phases) if p.kind == "single" and p.stance == "left")
+    ph = plan.phases[i]
+    out = Phase("single", ph.t0, ph.t1, ph.zmp_from, ph.zmp_to, stance="left", swing_from=ph.swing_from,
+                swing_to=ph.zmp_from + np.array([0.1, -0.25]), recovery=True)  # a capture step outward
+    new = replan(plan, i, out, GAIT, 0.25, 8)
+    last = [p for p in new.phases if p.kind == "single"][-2:]
+    assert abs(float(last[0].swing_to[1] + last[1].swing_to[1]) / 2.0) < 0.01  # back on y = 0
 
 
 def test_a_cross_over_that_would_bring_the_legs_together_is_moved_back_until_they_clear():

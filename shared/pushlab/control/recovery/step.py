@@ -53,6 +53,7 @@ from pushlab.control.tuning import (
     MIN_LATERAL_GAP_M,
     MIN_RECOVERY_SWING_S,
     MIN_REMAINING_SWING_S,
+    PATH_RETURN_STEP_M,
     PAUSE_AFTER_STEP_S,
     RECOVERY_DS_S,
     RECOVERY_SWING_HEIGHT_M,
@@ -322,5 +323,7 @@ def replan(plan: FootstepPlan, i: int, swing_phase: Phase, gait: Gait, speed: fl
     phases = plan.phases[:i] + list(before or []) + [swing_phase]
     phases.append(Phase("double", t_end, t_end + RECOVERY_DS_S, stance_xy.copy(), target.copy()))
     feet = {stance: stance_xy.copy(), swing: target.copy()}
-    append_pause_and_walk(phases, gait, speed, t_end + RECOVERY_DS_S, feet, steps_left, PAUSE_AFTER_STEP_S)
+    path_y = float(plan.phases[0].zmp_from[1])  # the walk's original line: where it stood at the start
+    append_pause_and_walk(phases, gait, speed, t_end + RECOVERY_DS_S, feet, steps_left, PAUSE_AFTER_STEP_S, path_y,
+                          PATH_RETURN_STEP_M)
     return FootstepPlan(phases)
