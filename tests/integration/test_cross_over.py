@@ -18,11 +18,13 @@ from pushlab.world.pushes import PushSpec
 #: above what the robot recovered before the cross-over (7.3 N s, 0.19 m/s).
 PUSH = PushSpec(PushMode.IMPULSE, 2.6, 90.0, impulse_ns=8.5)
 LEG_PARTS = ("thigh", "shank", "sole")
+#: The push lands in the third step: ten more after it.
+STEPS = 13
 
 
 @pytest.fixture(scope="module")
 def pushed_outward():
-    return run_episode(EpisodeConfig(gait="normal", steps=10, pushes=[PUSH]))
+    return run_episode(EpisodeConfig(gait="normal", steps=STEPS, pushes=[PUSH]))
 
 
 def _poses(log):
@@ -60,3 +62,12 @@ def test_the_legs_never_pass_through_each_other(pushed_outward):
                 ga, gb = m.geom(f"left_{a}").id, m.geom(f"right_{b}").id
                 worst = min(worst, mujoco.mj_geomDistance(m, d, ga, gb, 0.1, None))
     assert worst > -0.01  # they may touch (soft contacts give a few mm), never cross
+
+
+def test_the_walk_goes_back_to_its_line_after_the_crossed_step(pushed_outward):
+    """The crossed step lands about 0.27 m off the walk's line; ten steps later the walk is back on
+    it (before the return to the line it ended 0.27 m to the side, where the capture step took it)."""
+    s = pushed_outward.summary()
+    assert not s["fell"] and s["pushes"][0]["steps_taken"] >= 1
+    assert abs(s["lateral_offset_m"]) < 0.02
+    assert float(np.max(np.abs(pushed_outward.log["com"][:, 1]))) > 0.1  # it did go off the line
