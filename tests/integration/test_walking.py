@@ -39,6 +39,7 @@ def test_each_gait_walks_72_steps_with_the_zmp_in_the_safe_region(gait_runs, gai
     assert s["steps_completed"] == WALK_STEPS
     assert s["speed_mps"] >= 0.25
     assert s["distance_m"] > 0.9 * (WALK_STEPS - 1) * s["speed_mps"] * 0.8
+    assert abs(s["lateral_offset_m"]) < 0.05  # straight: 1.8-2.4 cm off its line after 14 m
     assert s["zmp_in_support_ratio"] >= 0.99
     assert s["zmp_tracking_rms_m"] <= 0.02
     assert s["zmp_margin_min_m"] > 0.0
