@@ -244,20 +244,15 @@ class WalkingController:
                 self.steps_completed += 1
                 leg = other(prev.stance)
                 self.feet[leg][:2] = prev.swing_to
-                if prev.recovery:
+                if prev.recovery:  # the double support after it may start at the capture point
                     self.supervisor.capture_step_landed()
+                    self.timing.landed(self.pattern, self.pattern.phase_index)
                 else:
                     landed = np.asarray(state.foot_pos[robot.LEGS.index(leg)][:2], dtype=float)
                     delta = self.pattern.follow_landing(self.pattern.phase_index, leg, landed)
                     if delta is not None:
                         self._com_cmd_prev += delta
             self.pattern.phase_index += 1
-
-    def _anchor_feet(self, state: Estimate) -> None:
-        """Re-plan from where the loaded soles are (a push can slide the stance sole)."""
-        for i, leg in enumerate(robot.LEGS):
-            if state.foot_force[i] > self._touchdown_n:
-                self.feet[leg][:2] = state.foot_pos[i][:2]
 
     def _replan(self, swing_phase: Phase, state: Estimate, transfer: list[Phase] | None = None,
                 blend: bool = True, restart: bool = True) -> None:
@@ -285,7 +280,7 @@ class WalkingController:
         if state.foot_force[i] < self._touchdown_n:
             return
         landed = np.asarray(state.foot_pos[i][:2], dtype=float)
-        self._anchor_feet(state)
+        _anchor_feet(self.feet, state, self._touchdown_n)
         self._replan(touchdown_swing(ph, t, self.feet[ph.stance][:2].copy(), landed), state,
                      blend=self.timing.step is not None)
         self._soft_ankle_until = min(self._soft_ankle_until, t)
@@ -306,7 +301,7 @@ class WalkingController:
                           xi_err, np.array((vx, vy)), ph.kind == "single", ph.recovery)
         for action in self.supervisor.transition(obs, self):
             if isinstance(action, CaptureStep):
-                self._capture_step(t, state, action.xi_err)
+                self._capture_step(t, state, action)
             else:
                 self.hip.start(t, action)
         # step timing adaptation of a running capture step; the walk after it re-planned
@@ -314,15 +309,16 @@ class WalkingController:
             self._replan(new, state, restart=False)
             self._soft_ankle_until = new.t1
 
-    def _capture_step(self, t: float, state: Estimate, xi_err: np.ndarray) -> None:
-        i = self.pattern.phase_index
+    def _capture_step(self, t: float, state: Estimate, action: CaptureStep) -> None:
+        i, xi_err = self.pattern.phase_index, action.xi_err
         if self.timing.running(i):
             return  # this swing already is one
-        self._anchor_feet(state)
+        _anchor_feet(self.feet, state, self._touchdown_n)
         transfer, swing_phase, self.timing.step = start_capture(self.plan, i, t, self.feet, self.gait, xi_err,
                                                                 self.omega, state.foot_force, self.geo.mass * GRAVITY,
                                                                 _com_and_capture_point(state, self.omega))
         self._replan(swing_phase, state, transfer, blend=blends(self.plan, i, swing_phase, self.timing.step))
+        self.timing.arm_landing(self.pattern, i + len(transfer), xi_err, action.first)
         self._soft_ankle_until = swing_phase.t1
         self.recovery_steps += 1
         self.hip.active = False
@@ -345,6 +341,13 @@ class WalkingController:
         limit = self.geo.torque_limits[robot.joint_index("left_hip_pitch")]
         loaded = sum(f > CONTACT_FRACTION * self.geo.mass * GRAVITY for f in self._state.foot_force)
         return HIP_TORQUE_USE * limit * max(1, loaded)
+
+
+def _anchor_feet(feet: dict[str, np.ndarray], state: Estimate, touchdown_n: float) -> None:
+    """Re-plan from where the loaded soles are (a push can slide the stance sole)."""
+    for i, leg in enumerate(robot.LEGS):
+        if state.foot_force[i] > touchdown_n:
+            feet[leg][:2] = state.foot_pos[i][:2]
 
 
 def _com_and_capture_point(state: Estimate, omega: float) -> tuple[np.ndarray, np.ndarray]:

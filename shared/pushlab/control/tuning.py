@@ -54,6 +54,12 @@ REPLAN_BLEND_S = 0.15
 MAX_RECOVERY_STEPS = 4
 #: Double support after a capture step (the weight moves over the new sole), s.
 RECOVERY_DS_S = 0.45
+#: The double support after a push's first capture step from behind (its capture-point error within
+#: BEHIND_CONE_DEG of the walk's direction) starts its ZMP reference where the measured capture
+#: point is when the step lands, projected on the way from the old sole to the new one and at most
+#: LANDING_ZMP_MAX of that way (not on the old sole: the weight moves onto the new one).
+BEHIND_CONE_DEG = 30.0
+LANDING_ZMP_MAX = 0.5
 #: After a capture step and its double support: stand this long before walking on, s.
 PAUSE_AFTER_STEP_S = 0.5
 #: A capture step lifted from double support on a sole carrying more than this fraction of the

@@ -41,12 +41,14 @@ from pushlab.control.tuning import (
     ADJUST_FREEZE_S,
     ADJUST_FROM,
     ADJUST_MIN_FORWARD,
+    BEHIND_CONE_DEG,
     CLEARANCE_STEP_M,
     COM_ADAPT_S,
     CROSS_FORWARD_M,
     CROSS_MAX_M,
     CROSS_TRIGGER_M,
     DCM_FILTER_S,
+    LANDING_ZMP_MAX,
     LEG_CLEARANCE_M,
     MAX_RECOVERY_SWING_S,
     MAX_SWING_SPEED_MPS,
@@ -284,13 +286,53 @@ def blends(plan: FootstepPlan, i: int, swing: Phase, adjusted: AdjustedStep | No
     return nxt is not None and other(swing.stance) == nxt.stance
 
 
+def from_behind(xi_err: np.ndarray) -> bool:
+    """Whether a capture-point error points along the walk (+x), within ``BEHIND_CONE_DEG``."""
+    norm = float(np.hypot(*xi_err))
+    return norm > 0.0 and float(xi_err[0]) >= math.cos(math.radians(BEHIND_CONE_DEG)) * norm
+
+
+def landing_zmp(old_sole: np.ndarray, new_sole: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """Where the double support after a capture step starts its ZMP reference: the capture point
+    ``xi`` projected on the way from the old sole to the new one, within its first
+    ``LANDING_ZMP_MAX`` (on the old sole if the capture point is behind it)."""
+    way = np.asarray(new_sole, dtype=float) - old_sole
+    length2 = float(way @ way)
+    s = 0.0 if length2 <= 0.0 else float((np.asarray(xi, dtype=float) - old_sole) @ way) / length2
+    return old_sole + way * min(max(s, 0.0), LANDING_ZMP_MAX)
+
+
 class CaptureTiming:
-    """The running capture step's touchdown, solved every tick from the tracked DCM."""
+    """The running capture step's touchdown, solved every tick from the tracked DCM; and where the
+    double support after a push's first capture step from behind starts its ZMP reference."""
 
     def __init__(self, dt: float):
         self.dt = dt
         self.dcm = DcmTracker(dt, DCM_FILTER_S, COM_ADAPT_S)
         self.step: AdjustedStep | None = None
+        self.landing: int | None = None  # the swing phase of a push's first capture step from behind
+
+    def arm_landing(self, pattern: WalkPattern, index: int, xi_err: np.ndarray, first: bool) -> None:
+        """Capture step ``index`` was just planned against ``xi_err`` (``first``: the push's first):
+        if it is from behind, the double support after it starts at the tracked capture point
+        (now, and again when it lands)."""
+        self.landing = index if first and from_behind(xi_err) else None
+        self._start_at_capture_point(pattern, index)
+
+    def landed(self, pattern: WalkPattern, index: int) -> None:
+        """Swing ``index`` has landed (on time, or early and re-planned)."""
+        if self.landing == index:
+            self._start_at_capture_point(pattern, index)
+            self.landing = None
+
+    def _start_at_capture_point(self, pattern: WalkPattern, index: int) -> None:
+        """The armed capture step's double support starts its ZMP reference at the tracked capture point."""
+        phases = pattern.plan.phases
+        if self.landing != index or index + 1 >= len(phases) or phases[index + 1].kind != "double":
+            return
+        ds = phases[index + 1]
+        ds.zmp_from = landing_zmp(ds.zmp_from, ds.zmp_to, self.dcm.value)
+        pattern.rebuild_reference()
 
     def running(self, i: int) -> bool:
         return self.step is not None and self.step.index == i

@@ -60,9 +60,11 @@ class Mode(StrEnum):
 
 @dataclass(frozen=True)
 class CaptureStep:
-    """Plan a capture step against this capture-point error (m, world x y)."""
+    """Plan a capture step against this capture-point error (m, world x y); ``first``: no capture
+    step of this push has landed yet."""
 
     xi_err: np.ndarray
+    first: bool = False
 
 
 Action = HipPlan | CaptureStep
@@ -107,6 +109,7 @@ class SupervisorState:
     detected_at: float | None = None
     step_check_at: float | None = None
     redecide_at_single: bool = False
+    steps_landed: int = 0  # capture steps landed since the push was detected
     push_dir: np.ndarray = field(default_factory=lambda: np.zeros(2))  # CP error direction at the decision
     vel_before: np.ndarray = field(default_factory=lambda: np.zeros(2))  # COM velocity before the push
     #: the COM velocity of the last PRE_PUSH_TICKS ticks, oldest first
@@ -143,7 +146,7 @@ class RecoverySupervisor:
         """The one transition function: this tick's state change and the plans it asks for."""
         s, actions = self.s, []
         if s.mode == Mode.WALKING and self.detector.update(obs.t, obs.accel_h, obs.accel_ref, obs.xi_err):
-            s.mode, s.detected_at = Mode.DETECTED, obs.t
+            s.mode, s.detected_at, s.steps_landed = Mode.DETECTED, obs.t, 0
             s.vel_before = s.vel_recent[0] if s.vel_recent else obs.com_vel
             self._escalate(Strategy.ANKLE, obs.t)
         if s.mode == Mode.DETECTED:
@@ -163,6 +166,7 @@ class RecoverySupervisor:
     def capture_step_landed(self) -> None:
         """A capture step is done: the next single support decides again."""
         self.s.redecide_at_single = True
+        self.s.steps_landed += 1
 
     def end_tick(self, hip_was_active: bool, in_capture_step: bool) -> None:
         """The reported strategy returns to walk once the window closed and no action runs."""
@@ -183,7 +187,7 @@ class RecoverySupervisor:
 
     def _step(self, xi_err: np.ndarray, t: float) -> list[Action]:
         self._escalate(Strategy.STEP, t)
-        return [CaptureStep(xi_err)]
+        return [CaptureStep(xi_err, self.s.steps_landed == 0)]
 
     def _capacities(self, view: RecoveryView, direction: np.ndarray) -> tuple[float, float, float]:
         """(CP error the ankles are trusted with, hip torque limit, what the hip adds along ``direction``)."""
