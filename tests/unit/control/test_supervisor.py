@@ -199,3 +199,18 @@ def test_the_level_policy_picks_the_strategy_capped_by_the_set(level, strategies
     actions = detect_and_decide(sup, view, [0.01, 0.0], t0=t0)
     assert [type(a) for a in actions] == expected
     assert impacts == [pytest.approx(0.25)] and sup.predicted_levels[0][2] == level
+
+
+def test_a_capture_step_is_the_pushs_first_until_one_has_landed_since_it_was_detected():
+    sup, view = RecoverySupervisor(StrategySet.ANKLE_HIP_STEP, BODY, DT), View(reach=0.08)
+    sup.allowed = StrategySet.ANKLE_HIP_STEP.allowed - {Strategy.HIP}
+    (step,) = detect_and_decide(sup, view, [0.5, 0.0])
+    assert isinstance(step, CaptureStep) and step.first
+    sup.capture_step_landed()
+    view.reach = 0.02
+    sup.begin_tick(1.3)
+    (again,) = sup.transition(obs(1.3, xi_err=[0.5, 0.0], single=True), view)
+    assert isinstance(again, CaptureStep) and not again.first
+    sup.begin_tick(1.0 + RECOVERY_WINDOW_S + 1.0)  # the window closes; a new push
+    (step,) = detect_and_decide(sup, view, [0.5, 0.0], t0=1.0 + RECOVERY_WINDOW_S + 1.0)
+    assert step.first
