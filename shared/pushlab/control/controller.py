@@ -244,9 +244,8 @@ class WalkingController:
                 self.steps_completed += 1
                 leg = other(prev.stance)
                 self.feet[leg][:2] = prev.swing_to
-                if prev.recovery:  # the double support after it may start at the capture point
+                if prev.recovery:
                     self.supervisor.capture_step_landed()
-                    self.timing.landed(self.pattern, self.pattern.phase_index)
                 else:
                     landed = np.asarray(state.foot_pos[robot.LEGS.index(leg)][:2], dtype=float)
                     delta = self.pattern.follow_landing(self.pattern.phase_index, leg, landed)
@@ -318,7 +317,7 @@ class WalkingController:
                                                                 self.omega, state.foot_force, self.geo.mass * GRAVITY,
                                                                 _com_and_capture_point(state, self.omega))
         self._replan(swing_phase, state, transfer, blend=blends(self.plan, i, swing_phase, self.timing.step))
-        self.timing.arm_landing(self.pattern, i + len(transfer), xi_err, action.first)
+        self.timing.planned(self.pattern, i + len(transfer), xi_err, action.first)
         self._soft_ankle_until = swing_phase.t1
         self.recovery_steps += 1
         self.hip.active = False

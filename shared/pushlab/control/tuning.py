@@ -54,12 +54,12 @@ REPLAN_BLEND_S = 0.15
 MAX_RECOVERY_STEPS = 4
 #: Double support after a capture step (the weight moves over the new sole), s.
 RECOVERY_DS_S = 0.45
-#: The double support after a push's first capture step from behind (its capture-point error within
-#: BEHIND_CONE_DEG of the walk's direction) starts its ZMP reference at the tracked capture point
-#: (when the step is planned and again when it lands), projected on the way from the old sole to the
-#: new one and at most LANDING_ZMP_MAX of that way (not on the old sole: the weight moves onto the
-#: new one). Pushed from behind the error points within 6 deg of the walk on the map, pushed at
-#: +-45 deg 24-29 deg off it (at 30 deg -45 deg at 2.0 s fell from 0.33 m/s where it took 0.38).
+#: The double support planned after a push's first capture step from behind (its capture-point
+#: error within BEHIND_CONE_DEG of the walk's direction) starts its ZMP reference at the tracked
+#: capture point, projected on the way from the old sole to the new one and at most LANDING_ZMP_MAX
+#: of that way (not on the old sole). Pushed from behind the error points within 6 deg of the walk
+#: on the map, pushed at +-45 deg 24-29 deg off it (with 30 deg, -45 deg at 2.0 s fell from
+#: 0.33 m/s where it took 0.38).
 BEHIND_CONE_DEG = 15.0
 LANDING_ZMP_MAX = 0.5
 #: After a capture step and its double support: stand this long before walking on, s.

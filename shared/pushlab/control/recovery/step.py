@@ -303,32 +303,22 @@ def landing_zmp(old_sole: np.ndarray, new_sole: np.ndarray, xi: np.ndarray) -> n
 
 
 class CaptureTiming:
-    """The running capture step's touchdown, solved every tick from the tracked DCM; and where the
-    double support after a push's first capture step from behind starts its ZMP reference."""
+    """The running capture step's touchdown, solved every tick from the tracked DCM."""
 
     def __init__(self, dt: float):
         self.dt = dt
         self.dcm = DcmTracker(dt, DCM_FILTER_S, COM_ADAPT_S)
         self.step: AdjustedStep | None = None
-        self.landing: int | None = None  # the swing phase of a push's first capture step from behind
 
-    def arm_landing(self, pattern: WalkPattern, index: int, xi_err: np.ndarray, first: bool) -> None:
-        """Capture step ``index`` was just planned against ``xi_err`` (``first``: the push's first):
-        if it is from behind, the double support after it starts at the tracked capture point
-        (now, and again when it lands)."""
-        self.landing = index if first and from_behind(xi_err) else None
-        self._start_at_capture_point(pattern, index)
-
-    def landed(self, pattern: WalkPattern, index: int) -> None:
-        """Swing ``index`` has landed (on time, or early and re-planned)."""
-        if self.landing == index:
-            self._start_at_capture_point(pattern, index)
-            self.landing = None
-
-    def _start_at_capture_point(self, pattern: WalkPattern, index: int) -> None:
-        """The armed capture step's double support starts its ZMP reference at the tracked capture point."""
+    def planned(self, pattern: WalkPattern, index: int, xi_err: np.ndarray, first: bool) -> None:
+        """Capture step ``index`` was just planned against ``xi_err`` (``first``: the push's first).
+        If it is from behind, the double support planned after it starts its ZMP reference at the
+        tracked capture point (``landing_zmp``), so the COM pattern of the swing, which previews it,
+        does not lean toward the old sole as far. A touchdown re-planned early starts its double
+        support on the old sole again (starting that one at the capture point too was measured
+        worse: 14.9-15 N s at 3.2 s and the high ball push at 3.2 s in crouch2 and crouch3 fell)."""
         phases = pattern.plan.phases
-        if self.landing != index or index + 1 >= len(phases) or phases[index + 1].kind != "double":
+        if not (first and from_behind(xi_err)) or index + 1 >= len(phases) or phases[index + 1].kind != "double":
             return
         ds = phases[index + 1]
         ds.zmp_from = landing_zmp(ds.zmp_from, ds.zmp_to, self.dcm.value)
