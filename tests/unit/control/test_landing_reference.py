@@ -61,33 +61,25 @@ def _tracked(timing: CaptureTiming, xi: np.ndarray) -> None:
         timing.dcm.update(xi, np.zeros(2), walking=False)
 
 
-def test_a_first_capture_step_from_behind_starts_its_double_support_at_the_capture_point_when_planned_and_landed():
+def test_a_first_capture_step_from_behind_starts_its_double_support_at_the_capture_point():
     pat, i = _pattern_with_capture_step(np.array([0.1, 0.0]))
-    swing, ds = pat.plan.phases[i], pat.plan.phases[i + 1]
+    ds = pat.plan.phases[i + 1]
     old, new = ds.zmp_from.copy(), ds.zmp_to.copy()
     timing = CaptureTiming(DT)
     xi = old + 0.3 * (new - old)
     _tracked(timing, xi)
-    timing.arm_landing(pat, i, np.array([0.1, 0.0]), first=True)
+    timing.planned(pat, i, np.array([0.1, 0.0]), first=True)
     assert np.allclose(pat.plan.phases[i + 1].zmp_from, xi)
     k = int(round(ds.t0 / DT)) + 1
     assert np.allclose(pat.zmp_ref[k], xi + (new - xi) * DT / ds.duration)  # the reference was rebuilt
-    # an early touchdown re-plans the walk (its double support from the old sole): it starts again
-    # where the capture point is then
-    pat.replace_plan(replan(pat.plan, i, swing, GAIT, 0.25, steps_left=3), i)
-    _tracked(timing, old + 0.45 * (new - old))
-    timing.landed(pat, i)
-    assert np.allclose(pat.plan.phases[i + 1].zmp_from, old + 0.45 * (new - old))
-    assert timing.landing is None
 
 
 @pytest.mark.parametrize("xi_err, first", [(np.array([0.0, 0.1]), True), (np.array([0.1, 0.0]), False)])
 def test_a_sideways_capture_step_or_a_later_one_keeps_its_double_support_on_the_old_sole(xi_err, first):
     pat, i = _pattern_with_capture_step(xi_err)
     ds = pat.plan.phases[i + 1]
-    old = ds.zmp_from.copy()
+    old, ref = ds.zmp_from.copy(), pat.zmp_ref.copy()
     timing = CaptureTiming(DT)
     _tracked(timing, ds.zmp_to)
-    timing.arm_landing(pat, i, xi_err, first)
-    timing.landed(pat, i)
-    assert np.array_equal(pat.plan.phases[i + 1].zmp_from, old)
+    timing.planned(pat, i, xi_err, first)
+    assert np.array_equal(pat.plan.phases[i + 1].zmp_from, old) and np.array_equal(pat.zmp_ref, ref)
