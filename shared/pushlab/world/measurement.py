@@ -41,7 +41,7 @@ def measure(
     zmp_ref: Sequence[float],
     com: Sequence[float],
     com_vel: Sequence[float],
-    contact: Sequence[bool],
+    contact: list[bool],
     sole_half_length: float,
     sole_half_width: float,
 ) -> ZmpMeasurement:
@@ -60,7 +60,7 @@ def measure(
         capture_point=cp,
         cp_margin=cp_margin,
         com=[float(c) for c in com],
-        contact=list(contact),
+        contact=contact,
     )
 
 
@@ -74,7 +74,7 @@ def margins(
     zmp_ref: Sequence[float],
     com: Sequence[float],
     com_vel: Sequence[float],
-    contact: Sequence[bool],
+    contact: list[bool],
     sole_half_length: float,
     sole_half_width: float,
 ) -> Margins:
@@ -123,13 +123,14 @@ class DeferredMeasurement:
     def packed_inputs(self) -> tuple | None:
         """The arguments of ``margins`` while it is not resolved (None once it is), packed for a
         log that keeps one per tick: numbers and tuples of numbers in one tuple (the soles as
-        ``n, x, y, z, yaw, ...``). The collector stops tracking a tuple only once it finds its
-        items untracked, one level of nesting per collection: the world's nested soles would
-        reach the oldest generation still tracked. ``margins_of_packed`` takes it."""
+        ``n, x, y, z, yaw, ...``, the lists as tuples). The collector stops tracking a tuple only
+        once it finds its items untracked, one level of nesting per collection: the world's lists
+        and nested soles would stay tracked. ``margins_of_packed`` takes it."""
         if self._value is not None:
             return None
         soles, *rest = self._args
-        return (len(soles), *[v for pos, yaw in soles for v in (*pos, yaw)], *rest)
+        return (len(soles), *[v for pos, yaw in soles for v in (*pos, yaw)],
+                *[tuple(a) if isinstance(a, list) else a for a in rest])
 
     @staticmethod
     def margins_of_packed(packed: tuple) -> Margins:

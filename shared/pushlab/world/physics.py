@@ -234,22 +234,20 @@ class World:
 
     def measure(self) -> DeferredMeasurement:
         """Support polygon, region and margins of the plant's current state (a ``ZmpMeasurement``
-        computed when first read). Hot path (every tick): its inputs are the ground truth's values
-        (the soles in contact as ``soles_in_contact`` gives them, the same numbers) as tuples, which
-        the garbage collector stops tracking: an episode's log keeps them until it is read."""
+        computed when first read). Hot path (every tick): its inputs are the ground truth's lists
+        (the soles in contact as ``soles_in_contact`` gives them, the same numbers)."""
         tr = self.truth()
         g = self.geo
         limit = CONTACT_FRACTION * self.weight
-        contact = tuple(f > limit for f in tr.foot_force)
-        # tuple of a list: made after its items, so one collection finds it holds no tracked object
-        soles = tuple([(tuple(tr.foot_pos[i]), tr.foot_yaw[i]) for i in range(len(contact)) if contact[i]])
+        contact = [f > limit for f in tr.foot_force]
+        soles = [(tr.foot_pos[i], tr.foot_yaw[i]) for i in range(len(contact)) if contact[i]]
         zmp = None if tr.zmp is None else (float(tr.zmp[0]), float(tr.zmp[1]))
         return DeferredMeasurement(
             soles,
             zmp,
-            tuple(self._zmp_ref),
-            tuple(tr.com),
-            tuple(tr.com_vel),
+            self._zmp_ref,
+            tr.com,
+            tr.com_vel,
             contact,
             g.sole_half_length,
             g.sole_half_width,
